@@ -1,0 +1,184 @@
+"""The numerical core against the textbook formulas (direct log-determinants)."""
+
+import numpy as np
+import pytest
+
+from suite.env import MOVES, EnvConfig, InfoSamplingEnv
+from suite.gp import ConditioningError, GridPrior, InformationState, mutual_information
+from suite.gp import reference as ref
+
+N_CASES = 240
+TOL = 1e-8
+
+
+def _random_case(seed: int) -> tuple[EnvConfig, np.random.Generator]:
+    rng = np.random.default_rng(seed)
+    height, width = (int(x) for x in rng.integers(3, 13, size=2))
+    n_robots = int(rng.integers(1, min(6, height * width) + 1))
+    config = EnvConfig(
+        height=height,
+        width=width,
+        n_robots=n_robots,
+        budget=int(rng.integers(2, 6)),
+        lengthscale=float(rng.uniform(0.5, 2.0)),
+        nugget=float(10 ** rng.uniform(-8, -4)),
+        reward=("mi_gain", "eq4", "diag")[seed % 3],
+    )
+    return config, rng
+
+
+def _simulate(config: EnvConfig, starts, moves):
+    """Reference world: index-order moves, off-grid stays, rewards by direct log-determinants."""
+    sigma = GridPrior(
+        config.height, config.width, config.lengthscale, 1.0, config.nugget
+    ).covariance()
+    pos = [list(s) for s in starts]
+    visited = {r * config.width + c for r, c in pos}
+    rewards = []
+    for step in moves:
+        row_rewards = []
+        for i, a in enumerate(step):
+            r, c = pos[i][0] + MOVES[a][0], pos[i][1] + MOVES[a][1]
+            if not (0 <= r < config.height and 0 <= c < config.width):
+                row_rewards.append(0.0)
+                continue
+            pos[i] = [r, c]
+            cell = r * config.width + c
+            # the reward mode's formula, in extended precision where Σ is ill-conditioned
+            extended = config.reward != "diag"
+            row_rewards.append(ref.reward(sigma, visited, cell, config.reward, extended=extended))
+            visited.add(cell)
+        rewards.append(row_rewards)
+    return np.array(rewards), visited, sigma
+
+
+@pytest.mark.parametrize("seed", range(N_CASES))
+def test_rewards_match_direct_log_determinants(seed):
+    config, rng = _random_case(seed)
+    env = InfoSamplingEnv(config)
+    env.reset(seed=seed)
+    starts = env.start_cells
+    moves = []
+    got = []
+    while env.agents:
+        # random moves: off-grid ones, revisits and shared cells all occur on these small grids
+        step = [int(a) for a in rng.integers(0, 8, size=config.n_robots)]
+        moves.append(step)
+        _, rewards, _, _, _ = env.step(dict(zip(env.agents, step)))
+        got.append([rewards[f"robot_{i}"] for i in range(config.n_robots)])
+    want, visited, sigma = _simulate(config, starts, moves)
+    np.testing.assert_allclose(np.array(got), want, rtol=0, atol=TOL)
+    start_cells = [r * config.width + c for r, c in starts]
+    objective = ref.mutual_information(sigma, visited, True) - ref.mutual_information(
+        sigma, start_cells, True
+    )
+    assert env.objective() == pytest.approx(objective, abs=TOL)
+    if config.reward == "mi_gain":
+        assert float(np.sum(got)) == pytest.approx(objective, abs=TOL)
+
+
+def test_cases_cover_revisits_off_grid_moves_and_shared_cells():
+    seen = {"off_grid": 0, "revisit": 0, "shared": 0}
+    for seed in range(N_CASES):
+        config, rng = _random_case(seed)
+        env = InfoSamplingEnv(config)
+        env.reset(seed=seed)
+        while env.agents:
+            step = [int(a) for a in rng.integers(0, 8, size=config.n_robots)]
+            before = env.visited_mask().ravel().copy()
+            on_grid = [env.on_grid(i)[a] for i, a in enumerate(step)]
+            env.step(dict(zip(env.agents, step)))
+            cells = [r * config.width + c for r, c in env.positions]
+            seen["off_grid"] += on_grid.count(False)
+            seen["revisit"] += sum(before[c] for c, ok in zip(cells, on_grid) if ok)
+            seen["shared"] += len(cells) - len(set(cells))
+    assert all(v > 50 for v in seen.values()), seen
+
+
+@pytest.mark.parametrize("shape", [(1, 1), (1, 7), (4, 9), (12, 5)])
+def test_prior_matches_definition(shape):
+    height, width = shape
+    prior = GridPrior(height, width, lengthscale=1.3, variance=2.0, nugget=1e-5)
+    rows, cols = np.divmod(np.arange(height * width), width)
+    d2 = (rows[:, None] - rows[None]) ** 2 + (cols[:, None] - cols[None]) ** 2
+    sigma = 2.0 * (np.exp(-d2 / (2 * 1.3**2)) + 1e-5 * np.eye(height * width))
+    np.testing.assert_allclose(prior.covariance(), sigma, rtol=1e-14, atol=1e-15)
+    inverse = np.linalg.inv(sigma)
+    np.testing.assert_allclose(
+        prior.precision(), inverse, rtol=1e-8, atol=1e-8 * np.abs(inverse).max()
+    )
+    np.testing.assert_allclose(prior.precision_diag, np.diag(inverse), rtol=1e-8)
+    assert prior.log_det_covariance == pytest.approx(np.linalg.slogdet(sigma)[1], abs=1e-8)
+
+
+def test_large_grid_columns_match_dense_formula():
+    prior = GridPrior(40, 33, lengthscale=1.7, variance=1.0, nugget=1e-6)  # above the dense limit
+    cells = np.array([0, 17, 700, 1319])
+    rows, cols = np.divmod(np.arange(prior.n_cells), 33)
+    r, c = np.divmod(cells, 33)
+    d2 = (rows[:, None] - r[None]) ** 2 + (cols[:, None] - c[None]) ** 2
+    want = np.exp(-d2 / (2 * 1.7**2))
+    want[cells, np.arange(len(cells))] += 1e-6
+    np.testing.assert_allclose(prior.covariance_columns(cells), want, rtol=1e-13, atol=1e-15)
+    lam = prior.precision_columns(cells)
+    # Σ Λ[:, cells] = I[:, cells], applied through the Kronecker structure
+    maps = lam.T.reshape(len(cells), 40, 33)
+    applied = prior.kernel_rows @ maps @ prior.kernel_cols.T + 1e-6 * maps
+    eye = np.zeros_like(lam)
+    eye[cells, np.arange(len(cells))] = 1.0
+    np.testing.assert_allclose(applied.reshape(len(cells), -1).T, eye, atol=1e-8)
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_objective_from_scratch_matches_reference(seed):
+    rng = np.random.default_rng(seed)
+    h, w = (int(x) for x in rng.integers(2, 10, size=2))
+    prior = GridPrior(h, w, float(rng.uniform(0.5, 2)), float(rng.uniform(0.5, 2)), 1e-6)
+    cells = rng.choice(h * w, size=int(rng.integers(0, h * w + 1)), replace=False)
+    want = ref.mutual_information(prior.covariance(), cells, extended=True)
+    assert mutual_information(prior, cells) == pytest.approx(want, abs=TOL)
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_posterior_variance_and_rollback(seed):
+    rng = np.random.default_rng(100 + seed)
+    prior = GridPrior(7, 9, float(rng.uniform(0.5, 2)), 1.0, 1e-6)
+    sigma = prior.covariance()
+    state = InformationState(prior, "mi_gain", capacity=prior.n_cells)
+    cells = [int(c) for c in rng.choice(prior.n_cells, size=25, replace=False)]
+    state.reset(cells[:5])
+    for cell in cells[5:15]:
+        state.visit(cell)
+    before = state.gains(np.arange(prior.n_cells))
+    mark = state.checkpoint()
+    for cell in cells[15:20]:
+        state.visit(cell)
+    state.rollback(mark)
+    np.testing.assert_array_equal(state.gains(np.arange(prior.n_cells)), before)
+    state.commit()
+    v = np.array(cells[:15])
+    u = np.setdiff1d(np.arange(prior.n_cells), v)
+    post = sigma[np.ix_(u, u)] - sigma[np.ix_(u, v)] @ np.linalg.solve(
+        sigma[np.ix_(v, v)], sigma[np.ix_(v, u)]
+    )
+    var = state.posterior_variance()
+    np.testing.assert_allclose(var[u], np.diag(post), atol=1e-10)
+    assert np.all(var[v] == 0.0)
+
+
+def test_revisit_earns_exactly_zero_in_every_mode():
+    for mode in ("mi_gain", "eq4", "diag"):
+        prior = GridPrior(5, 5, 1.0, 1.0, 1e-6)
+        state = InformationState(prior, mode, capacity=25)
+        state.reset([0, 6])
+        assert state.visit(12) > 0
+        assert state.visit(12) == 0.0
+        assert state.visit(0) == 0.0
+        assert np.all(state.gains([0, 6, 12]) == 0.0)
+
+
+def test_conditioning_failure_names_lengthscale_and_nugget():
+    prior = GridPrior(12, 12, lengthscale=4.0, variance=1.0, nugget=1e-17)
+    state = InformationState(prior, "mi_gain", capacity=prior.n_cells)
+    with pytest.raises(ConditioningError, match=r"lengthscale=4\.0.*nugget=1e-17"):
+        state.reset(range(prior.n_cells))

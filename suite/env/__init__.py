@@ -1,0 +1,15 @@
+"""The world: EnvConfig and the PettingZoo environment (no learning code)."""
+
+from suite.env.config import ACTION_NAMES, MOVES, OBS_MODES, START_MODES, EnvConfig
+from suite.env.env import InfoSamplingEnv, StepPlanner, prior_of
+
+__all__ = [
+    "ACTION_NAMES",
+    "MOVES",
+    "OBS_MODES",
+    "START_MODES",
+    "EnvConfig",
+    "InfoSamplingEnv",
+    "StepPlanner",
+    "prior_of",
+]

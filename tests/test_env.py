@@ -1,0 +1,200 @@
+"""The world's rules (DESIGN.md §1, §3) and the PettingZoo contract."""
+
+import numpy as np
+import pytest
+from pettingzoo.test import parallel_api_test
+
+from suite.env import MOVES, OBS_MODES, EnvConfig, InfoSamplingEnv
+from suite.gp import reference as ref
+
+SMALL = EnvConfig(height=6, width=5, n_robots=3, budget=6)
+
+
+@pytest.mark.parametrize("obs_mode", OBS_MODES)
+def test_parallel_api(obs_mode):
+    parallel_api_test(InfoSamplingEnv(SMALL.replace(obs_mode=obs_mode)), num_cycles=100)
+
+
+def _rollout(config, seed, action_seed=0):
+    env = InfoSamplingEnv(config)
+    obs, infos = env.reset(seed=seed)
+    rng = np.random.default_rng(action_seed)
+    trace = [(obs, infos)]
+    while env.agents:
+        actions = dict(zip(env.agents, rng.integers(0, 8, size=len(env.agents)).tolist()))
+        trace.append(env.step(actions))
+    return trace, env
+
+
+@pytest.mark.parametrize("obs_mode", OBS_MODES)
+def test_same_seed_same_episode_bit_for_bit(obs_mode):
+    config = SMALL.replace(obs_mode=obs_mode)
+    a, env_a = _rollout(config, seed=3)
+    b, env_b = _rollout(config, seed=3)
+    assert len(a) == len(b)
+    for step_a, step_b in zip(a, b):
+        for part_a, part_b in zip(step_a, step_b):
+            for agent in part_a:
+                va, vb = part_a[agent], part_b[agent]
+                if isinstance(va, np.ndarray):
+                    assert va.tobytes() == vb.tobytes()
+                else:
+                    assert va == vb
+    assert env_a.objective() == env_b.objective()
+    c, _ = _rollout(config, seed=4)
+    assert c[0][1] != a[0][1]  # another seed, other start cells
+
+
+def test_budget_from_percentage():
+    assert EnvConfig(height=19, width=19, n_robots=7, budget_pct=40).budget_moves == 21
+    assert EnvConfig(height=19, width=19, n_robots=7).budget_moves == 21  # default 40%
+    assert EnvConfig(height=19, width=19, n_robots=10, budget_pct=40).budget_moves == 14
+    assert EnvConfig(height=3, width=3, n_robots=9, budget_pct=1).budget_moves == 1  # max(1, ·)
+    assert EnvConfig(height=19, width=19, n_robots=7, budget=5).budget_moves == 5
+
+
+def test_truncation_at_budget_end():
+    env = InfoSamplingEnv(SMALL)
+    env.reset(seed=0)
+    for t in range(SMALL.budget):
+        assert env.agents == env.possible_agents
+        _, _, terms, truncs, _ = env.step({a: 2 for a in env.agents})
+        assert not any(terms.values())
+        assert all(truncs.values()) == (t == SMALL.budget - 1)
+    assert env.agents == []
+    with pytest.raises(ValueError, match="episode is over"):
+        env.step({a: 0 for a in env.possible_agents})
+
+
+def test_start_rules():
+    cfg = SMALL.replace(starts="random")
+    env = InfoSamplingEnv(cfg)
+    starts = {tuple(env.reset(seed=s)[1]["robot_0"]["cell"]) for s in range(20)}
+    assert len(starts) > 5
+    fixed = InfoSamplingEnv(SMALL.replace(starts="fixed", start_seed=7))
+    a = [fixed.reset(seed=s) and fixed.start_cells for s in range(5)]
+    assert all(x == a[0] for x in a)
+    cells = np.random.default_rng(7).choice(30, size=3, replace=False)
+    assert a[0] == [divmod(int(c), 5) for c in cells]
+    other = InfoSamplingEnv(SMALL.replace(starts="fixed", start_seed=8))
+    other.reset(seed=0)
+    assert other.start_cells != a[0]
+    explicit = InfoSamplingEnv(SMALL.replace(starts=[(0, 0), (5, 4), (2, 2)]))
+    _, infos = explicit.reset(seed=1)
+    assert [infos[f"robot_{i}"]["cell"] for i in range(3)] == [(0, 0), (5, 4), (2, 2)]
+
+
+def test_start_cells_are_visited_and_earn_nothing():
+    env = InfoSamplingEnv(SMALL.replace(starts=[(2, 2), (2, 3), (4, 0)]))
+    env.reset(seed=0)
+    mask = env.visited_mask()
+    assert mask[2, 2] and mask[2, 3] and mask[4, 0] and mask.sum() == 3
+    # robot 0 moves E onto robot 1's start cell, robot 1 moves W onto robot 0's: both revisits
+    _, rewards, _, _, infos = env.step({"robot_0": 2, "robot_1": 6, "robot_2": 0})
+    assert rewards["robot_0"] == 0.0 and rewards["robot_1"] == 0.0
+    assert rewards["robot_2"] > 0
+    assert infos["robot_0"]["cell"] == (2, 3) and infos["robot_1"]["cell"] == (2, 2)
+
+
+def test_off_grid_move_stays_earns_zero_and_spends_budget():
+    env = InfoSamplingEnv(SMALL.replace(starts=[(0, 0), (5, 4), (3, 2)]))
+    env.reset(seed=0)
+    for action in (0, 1, 7, 6, 5):  # N, NE, NW, W, SW all leave the grid from (0, 0)
+        _, rewards, _, _, infos = env.step({"robot_0": action, "robot_1": 3, "robot_2": 4})
+        assert infos["robot_0"]["cell"] == (0, 0)
+        assert rewards["robot_0"] == 0.0
+    assert env.timestep == 5
+    assert env.paths[0] == [(0, 0)] * 6
+
+
+def test_robots_move_in_index_order_and_may_share_a_cell():
+    env = InfoSamplingEnv(SMALL.replace(starts=[(2, 1), (2, 3), (0, 0)]))
+    env.reset(seed=0)
+    sigma = env.prior_covariance()
+    visited = {2 * 5 + 1, 2 * 5 + 3, 0}
+    _, rewards, _, _, infos = env.step({"robot_0": 2, "robot_1": 6, "robot_2": 3})
+    assert infos["robot_0"]["cell"] == infos["robot_1"]["cell"] == (2, 2)
+    want = ref.reward(sigma, visited, 12, "mi_gain")
+    assert rewards["robot_0"] == pytest.approx(want, abs=1e-8)
+    assert rewards["robot_1"] == 0.0  # robot 0 got there first in the same timestep
+    want2 = ref.reward(sigma, visited | {12}, 6, "mi_gain")
+    assert rewards["robot_2"] == pytest.approx(want2, abs=1e-8)
+
+
+def test_action_order_is_n_ne_e_se_s_sw_w_nw():
+    assert MOVES == ((-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1))
+    for action, (dr, dc) in enumerate(MOVES):
+        env = InfoSamplingEnv(EnvConfig(height=5, width=5, n_robots=1, budget=1, starts=[(2, 2)]))
+        env.reset(seed=0)
+        _, _, _, _, infos = env.step({"robot_0": action})
+        assert infos["robot_0"]["cell"] == (2 + dr, 2 + dc)
+
+
+def test_observations():
+    k = 1
+    cfg = SMALL.replace(starts=[(0, 0), (5, 4), (3, 2)], patch_radius=k)
+    env = InfoSamplingEnv(cfg.replace(obs_mode="paper"))
+    obs, _ = env.reset(seed=0)
+    np.testing.assert_allclose(obs["robot_1"], [1.0, 1.0, 1.0])
+    np.testing.assert_allclose(obs["robot_2"], [3 / 5, 2 / 4, 1.0])
+    obs, *_ = env.step({"robot_0": 4, "robot_1": 0, "robot_2": 0})
+    np.testing.assert_allclose(obs["robot_0"], [1 / 5, 0.0, 5 / 6], rtol=1e-6)
+
+    env = InfoSamplingEnv(cfg.replace(obs_mode="local"))
+    obs, _ = env.reset(seed=0)
+    o = obs["robot_0"]
+    assert o.shape == (3 + 2 * 9,)
+    std = env.posterior_std() / np.sqrt(1 + cfg.nugget)
+    patch = o[3:12].reshape(3, 3)
+    visited = o[12:].reshape(3, 3)
+    assert np.all(patch[0] == 0) and np.all(patch[:, 0] == 0)  # off the grid: padded with 0
+    assert patch[1, 1] == 0.0 and visited[1, 1] == 1.0  # own (visited) cell
+    np.testing.assert_allclose(patch[1:, 1:], std[:2, :2], rtol=1e-6)
+    assert env.observation_space("robot_0").contains(o)
+
+    env = InfoSamplingEnv(cfg.replace(obs_mode="global"))
+    obs, _ = env.reset(seed=0)
+    np.testing.assert_allclose(
+        obs["robot_2"][3:], (env.posterior_std() / np.sqrt(1 + cfg.nugget)).ravel(), rtol=1e-6
+    )
+
+
+def test_posterior_variance_and_visited_set_exposed():
+    trace, env = _rollout(SMALL, seed=1)
+    var = env.posterior_variance()
+    mask = env.visited_mask()
+    assert var.shape == (6, 5) and mask.shape == (6, 5)
+    assert np.all(var[mask] == 0.0) and np.all(var[~mask] > 0)
+    assert set(env.visited_cells) == {tuple(x) for x in np.argwhere(mask)}
+    assert len(env.paths[0]) == SMALL.budget + 1
+
+
+def test_lookahead_leaves_the_state_unchanged():
+    env = InfoSamplingEnv(SMALL)
+    env.reset(seed=2)
+    env.step({a: 3 for a in env.agents})
+    before = (env.posterior_variance().copy(), env.visited_mask().copy(), env.positions.copy())
+    with env.lookahead() as plan:
+        gains0 = plan.gains(0)
+        plan.place(0, int(np.argmax(gains0)))
+        plan.gains(1)
+        with pytest.raises(ValueError, match="index order"):
+            plan.gains(0)
+    after = (env.posterior_variance(), env.visited_mask(), env.positions)
+    for x, y in zip(before, after):
+        np.testing.assert_array_equal(x, y)
+    with env.lookahead() as plan:
+        np.testing.assert_array_equal(plan.gains(0), gains0)
+
+
+def test_planner_gains_equal_step_rewards():
+    env = InfoSamplingEnv(SMALL)
+    env.reset(seed=5)
+    actions, planned = {}, {}
+    with env.lookahead() as plan:
+        for i, agent in enumerate(env.agents):
+            a = int(np.argmax(plan.gains(i)))
+            planned[agent] = plan.place(i, a)
+            actions[agent] = a
+    _, rewards, *_ = env.step(actions)
+    assert rewards == pytest.approx(planned, abs=1e-12)

@@ -1,0 +1,294 @@
+"""Whole-team evaluation on a fixed seed list shared by every method; tidy rows.
+
+    python -m suite.evaluate --method sspg --robots 7 --budget-pct 40 --episodes 20 --seed 0 \\
+        --out results/sspg.csv
+
+One row per episode × robot, with the full EnvConfig in columns. The evaluation seeds are derived
+from ``--seed`` alone, so every method sees the same start cells episode by episode.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from collections.abc import Sequence
+from dataclasses import fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from tqdm.auto import tqdm
+
+from suite.env import EnvConfig, InfoSamplingEnv
+from suite.methods import METHODS, Method, make
+from suite.stats import bootstrap_ci
+
+#: generator stream of the methods, apart from the env's (which draws the start cells)
+METHOD_STREAM = 1
+
+
+def evaluation_seeds(seed: int, episodes: int) -> list[int]:
+    """The episode seeds of ``--seed``; a longer list extends a shorter one."""
+    if not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be an integer ≥ 0, got {seed!r}")
+    if not isinstance(episodes, (int, np.integer)) or episodes < 1:
+        raise ValueError(f"episodes must be an integer ≥ 1, got {episodes!r}")
+    state = np.random.SeedSequence(int(seed)).generate_state(int(episodes), dtype=np.uint32)
+    return [int(s) for s in state]
+
+
+def method_rng(episode_seed: int) -> np.random.Generator:
+    """The episode's generator handed to the method (independent of the env's stream)."""
+    return np.random.default_rng(np.random.SeedSequence([episode_seed, METHOD_STREAM]))
+
+
+def run_episode(env: InfoSamplingEnv, method: Method, episode_seed: int) -> dict[str, Any]:
+    """One whole-team episode; returns per-robot returns, paths and the objective."""
+    observations, _ = env.reset(seed=episode_seed)
+    method.reset(env, method_rng(episode_seed))
+    while env.agents:
+        actions = method.act(env, observations)
+        observations, _, _, _, _ = env.step(actions)
+    return {
+        "robot_returns": env.returns.copy(),
+        "team_return": float(env.returns.sum()),
+        "objective": env.objective(),
+        "paths": [list(map(list, p)) for p in env.paths],
+    }
+
+
+def config_columns(config: EnvConfig) -> dict[str, Any]:
+    """EnvConfig fields as row columns (explicit starts as JSON), plus the resolved budget."""
+    out: dict[str, Any] = {}
+    for f in fields(config):
+        value = getattr(config, f.name)
+        out[f.name] = (
+            value
+            if f.name != "starts" or isinstance(value, str)
+            else json.dumps([list(c) for c in value])
+        )
+    out["budget_moves"] = config.budget_moves
+    return out
+
+
+def evaluate(
+    config: EnvConfig,
+    method: str | Method,
+    episodes: int,
+    seed: int,
+    progress: bool = False,
+    extra: dict[str, Any] | None = None,
+) -> pd.DataFrame:
+    """Evaluate a method as a team on ``evaluation_seeds(seed, episodes)``; tidy rows."""
+    seeds = evaluation_seeds(seed, episodes)
+    policy = make(method, config) if isinstance(method, str) else method
+    env = InfoSamplingEnv(config)
+    columns = config_columns(config)
+    rows = []
+    for episode, episode_seed in enumerate(tqdm(seeds, desc=policy.name, disable=not progress)):
+        start = time.perf_counter()
+        result = run_episode(env, policy, episode_seed)
+        wall = time.perf_counter() - start
+        for robot, robot_return in enumerate(result["robot_returns"]):
+            rows.append(
+                {
+                    "method": policy.name,
+                    "seed": seed,
+                    "episode": episode,
+                    "episode_seed": episode_seed,
+                    "robot": robot,
+                    "robot_return": float(robot_return),
+                    "team_return": result["team_return"],
+                    "objective": result["objective"],
+                    "path": json.dumps(result["paths"][robot]),
+                    "episode_seconds": wall,
+                    **(extra or {}),
+                    **columns,
+                }
+            )
+    return pd.DataFrame(rows)
+
+
+def summarize(rows: pd.DataFrame) -> pd.DataFrame:
+    """Per method: team objective mean with a 95% bootstrap interval, and the per-robot spread."""
+    out = []
+    for method, group in rows.groupby("method", sort=False):
+        teams = group.groupby("episode").agg(
+            objective=("objective", "first"),
+            team_return=("team_return", "first"),
+            robot_min=("robot_return", "min"),
+            robot_max=("robot_return", "max"),
+            robot_sd=("robot_return", "std"),
+        )
+        mean, low, high = bootstrap_ci(teams["objective"].to_numpy())
+        out.append(
+            {
+                "method": method,
+                "episodes": len(teams),
+                "objective": mean,
+                "ci_low": low,
+                "ci_high": high,
+                "team_return": teams["team_return"].mean(),
+                "robot_mean": group["robot_return"].mean(),
+                "robot_sd": teams["robot_sd"].fillna(0.0).mean(),
+                "robot_min": teams["robot_min"].mean(),
+                "robot_max": teams["robot_max"].mean(),
+            }
+        )
+    return pd.DataFrame(out)
+
+
+def format_summary(summary: pd.DataFrame) -> str:
+    """The summary as a plain text table (nats)."""
+    lines = [
+        f"{'method':<12} {'episodes':>8}  {'objective [95% CI] (nats)':<30} "
+        f"{'robot mean ± sd':<18} {'robot min–max':<16}"
+    ]
+    for r in summary.itertuples():
+        ci = f"{r.objective:.3f} [{r.ci_low:.3f}, {r.ci_high:.3f}]"
+        spread = f"{r.robot_mean:.3f} ± {r.robot_sd:.3f}"
+        lines.append(
+            f"{r.method:<12} {r.episodes:>8}  {ci:<30} {spread:<18} "
+            f"{r.robot_min:.3f}–{r.robot_max:.3f}"
+        )
+    return "\n".join(lines)
+
+
+def write_csv_atomic(frame: pd.DataFrame, path: str | os.PathLike) -> None:
+    """Write a CSV so that a reader never sees a half-written file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", newline="") as handle:
+            frame.to_csv(handle, index=False)
+        os.replace(tmp, path)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+
+
+# ---------------------------------------------------------------------------------- command line
+def add_world_arguments(parser: argparse.ArgumentParser) -> None:
+    """The world flags shared by suite.evaluate and suite.train."""
+    d = EnvConfig()
+    g = parser.add_argument_group("world (EnvConfig)")
+    g.add_argument("--height", type=int, default=d.height, help="grid rows (default %(default)s)")
+    g.add_argument("--width", type=int, default=d.width, help="grid columns (default %(default)s)")
+    g.add_argument(
+        "--robots", type=int, default=d.n_robots, help="number of robots (default %(default)s)"
+    )
+    b = g.add_mutually_exclusive_group()
+    b.add_argument("--budget", type=int, help="moves per robot")
+    b.add_argument(
+        "--budget-pct",
+        type=float,
+        help="percent of the team budget that covers every cell (default 40)",
+    )
+    g.add_argument(
+        "--lengthscale", type=float, default=d.lengthscale, help="kernel lengthscale in cells"
+    )
+    g.add_argument("--variance", type=float, default=d.variance, help="kernel variance")
+    g.add_argument(
+        "--nugget", type=float, default=d.nugget, help="prior nugget, relative to variance"
+    )
+    g.add_argument("--reward", default=d.reward, help="mi_gain | eq4 | diag (default %(default)s)")
+    g.add_argument(
+        "--starts",
+        default="random",
+        help='random | fixed | JSON list of [row, col], e.g. "[[0,0],[5,5]]"',
+    )
+    g.add_argument("--start-seed", type=int, default=d.start_seed, help="seed of fixed starts")
+    g.add_argument(
+        "--obs-mode", default=d.obs_mode, help="paper | local | global (default %(default)s)"
+    )
+    g.add_argument(
+        "--patch-radius", type=int, default=d.patch_radius, help="k of the local patches"
+    )
+
+
+def config_from_args(args: argparse.Namespace) -> EnvConfig:
+    """EnvConfig from the world flags; raises ValueError naming the bad field."""
+    starts: Any = args.starts
+    if isinstance(starts, str) and starts.strip().startswith("["):
+        try:
+            starts = json.loads(starts)
+        except json.JSONDecodeError as err:
+            raise ValueError(f"starts: not a JSON list of [row, col] cells: {err}") from None
+    return EnvConfig(
+        height=args.height,
+        width=args.width,
+        n_robots=args.robots,
+        budget=args.budget,
+        budget_pct=args.budget_pct,
+        lengthscale=args.lengthscale,
+        variance=args.variance,
+        nugget=args.nugget,
+        reward=args.reward,
+        starts=starts,
+        start_seed=args.start_seed,
+        obs_mode=args.obs_mode,
+        patch_radius=args.patch_radius,
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python -m suite.evaluate",
+        description="Evaluate a method as a team on a fixed list of episode seeds; write tidy rows.",
+    )
+    parser.add_argument("--method", required=True, help=f"one of {sorted(METHODS)}")
+    parser.add_argument("--model", help="trained model file (learning methods only)")
+    add_world_arguments(parser)
+    parser.add_argument("--episodes", type=int, default=10, help="episodes (default %(default)s)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the episode seed list")
+    parser.add_argument("--out", required=True, help="CSV file for the rows")
+    parser.add_argument("--figure", help="PNG of the first episode's residual uncertainty")
+    parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        config = config_from_args(args)
+        if args.method not in METHODS:
+            raise ValueError(f"method must be one of {sorted(METHODS)}, got {args.method!r}")
+        cls = METHODS[args.method]
+        if args.model is not None and not cls.learns:
+            raise ValueError(f"model: method {args.method!r} does not learn and takes no --model")
+        if cls.learns and args.model is None:
+            raise ValueError(f"model: method {args.method!r} learns; give --model PATH")
+        if args.model is not None and not Path(args.model).is_file():
+            raise ValueError(f"model: no such file {args.model!r}")
+        evaluation_seeds(args.seed, args.episodes)
+        for name in ("out", "figure"):
+            value = getattr(args, name)
+            if value is not None and Path(value).is_dir():
+                raise ValueError(f"{name}: {value!r} is a directory; give a file path")
+    except ValueError as err:
+        parser.error(str(err))
+    from suite.threads import limit_threads
+
+    limit_threads()
+    policy = make(args.method, config) if args.model is None else cls.load(args.model, config)
+    rows = evaluate(config, policy, args.episodes, args.seed, progress=not args.no_progress)
+    write_csv_atomic(rows, args.out)
+    print(format_summary(summarize(rows)))
+    print(f"rows: {args.out}")
+    if args.figure:
+        from suite.plotting import save_residual_uncertainty
+
+        save_residual_uncertainty(rows, args.figure)
+        print(f"figure: {args.figure}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

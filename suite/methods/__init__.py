@@ -1,0 +1,10 @@
+"""Methods: one module each, one registry (``METHODS``).
+
+Adding a method: write ``suite/methods/NAME.py`` with a ``Method`` subclass decorated with
+``@register``, then import the module below. Studies and tests pick it up from ``METHODS``.
+"""
+
+from suite.methods import rw, sspg  # noqa: F401  (registers the methods)
+from suite.methods.base import METHODS, Method, make, register
+
+__all__ = ["METHODS", "Method", "make", "register"]

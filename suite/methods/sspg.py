@@ -1,0 +1,41 @@
+"""Shared-state predictive greedy (the paper's SSPG baseline).
+
+Robot by robot in index order, each robot takes the on-grid move with the largest immediate reward
+given the shared state, which includes the moves of the robots before it in this timestep; ties
+(within ``tie_tol``) are broken at random with the episode's generator.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from suite.env import EnvConfig, InfoSamplingEnv
+from suite.methods.base import Method, register
+
+
+@register
+class SharedStatePredictiveGreedy(Method):
+    """:param tie_tol: gains within this of the best (absolute, in nats) count as ties."""
+
+    name = "sspg"
+    summary = "shared-state predictive greedy: best immediate reward, robots in index order"
+    uses_gp = True
+
+    def __init__(self, config: EnvConfig, tie_tol: float = 1e-12) -> None:
+        super().__init__(config)
+        if not tie_tol >= 0:
+            raise ValueError(f"tie_tol must be a number ≥ 0, got {tie_tol!r}")
+        self.tie_tol = float(tie_tol)
+
+    def act(self, env: InfoSamplingEnv, observations: dict[str, np.ndarray]) -> dict[str, int]:
+        actions = {}
+        with env.lookahead() as plan:
+            for i, agent in enumerate(env.agents):
+                gains = plan.gains(i)
+                on_grid = plan.targets(i)[1]
+                best = gains[on_grid].max()
+                ties = np.flatnonzero(on_grid & (gains >= best - self.tie_tol))
+                action = int(ties[0] if len(ties) == 1 else self.rng.choice(ties))
+                plan.place(i, action)
+                actions[agent] = action
+        return actions

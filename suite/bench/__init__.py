@@ -1,0 +1,1 @@
+"""Benchmarks: ``python -m suite.bench env`` (throughput of the world against the naive reference)."""

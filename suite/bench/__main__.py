@@ -1,0 +1,36 @@
+"""python -m suite.bench {env} [--quick] [--out-dir results/bench]"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m suite.bench",
+        description="Throughput benchmarks, each against a reference run in the same process, on one core.",
+    )
+    parser.add_argument(
+        "what", choices=["env"], help="env: world throughput vs the naive reference"
+    )
+    parser.add_argument(
+        "--quick", action="store_true", help="small worlds and few steps (a smoke run)"
+    )
+    parser.add_argument(
+        "--out-dir", default="results/bench", help="where the CSV goes (default %(default)s)"
+    )
+    args = parser.parse_args(argv)
+    from suite.threads import limit_threads
+
+    limit_threads()
+    from suite.bench import env as bench_env
+
+    table = bench_env.run(quick=args.quick, out_dir=args.out_dir)
+    print(bench_env.format_table(table))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

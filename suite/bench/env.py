@@ -1,0 +1,155 @@
+"""World throughput: random rollouts and SSPG decisions, fast core vs the naive reference.
+
+The naive reference is the paper's description taken literally: every reward is F(V ∪ {v}) − F(V)
+with F from direct log-determinants of blocks of the dense Σ (``suite.gp.reference``). It runs in
+the same process on fewer steps; the ratio is what the table reports.
+"""
+
+from __future__ import annotations
+
+import platform
+import time
+import tracemalloc
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from suite.env import EnvConfig, InfoSamplingEnv
+from suite.evaluate import method_rng, write_csv_atomic
+from suite.gp import reference
+from suite.methods import make
+
+
+@dataclass(frozen=True)
+class World:
+    height: int
+    width: int
+    n_robots: int
+    budget_pct: float
+    fast_episodes: int
+    naive_steps: int
+
+    @property
+    def config(self) -> EnvConfig:
+        return EnvConfig(
+            height=self.height, width=self.width, n_robots=self.n_robots, budget_pct=self.budget_pct
+        )
+
+
+WORLDS = (World(19, 19, 10, 40.0, 60, 40), World(64, 64, 100, 40.0, 3, 2))
+QUICK_WORLDS = (World(8, 8, 3, 40.0, 5, 6), World(12, 12, 6, 40.0, 2, 3))
+
+
+def _random_rollouts(env: InfoSamplingEnv, episodes: int) -> tuple[int, float]:
+    """Robot-steps and seconds of uniformly random rollouts (on-grid or not, as sampled)."""
+    rng = np.random.default_rng(0)
+    steps, start = 0, time.perf_counter()
+    for episode in range(episodes):
+        env.reset(seed=episode)
+        while env.agents:
+            moves = rng.integers(0, 8, size=len(env.agents))
+            env.step(dict(zip(env.agents, moves.tolist())))
+            steps += env.n_robots
+    return steps, time.perf_counter() - start
+
+
+def _sspg_decisions(env: InfoSamplingEnv, episodes: int) -> tuple[int, float]:
+    """Robot decisions and seconds of SSPG (planning and stepping)."""
+    method = make("sspg", env.config)
+    decisions, start = 0, time.perf_counter()
+    for episode in range(episodes):
+        obs, _ = env.reset(seed=episode)
+        method.reset(env, method_rng(episode))
+        while env.agents:
+            obs, *_ = env.step(method.act(env, obs))
+            decisions += env.n_robots
+    return decisions, time.perf_counter() - start
+
+
+def _naive(config: EnvConfig, steps: int, candidates: int) -> tuple[int, float]:
+    """``steps`` robot-steps of the naive reference: ``candidates`` direct rewards per step."""
+    env = InfoSamplingEnv(config)
+    env.reset(seed=0)
+    sigma = env.prior_covariance()
+    visited = {r * config.width + c for r, c in env.start_cells}
+    rng = np.random.default_rng(0)
+    start = time.perf_counter()
+    for _ in range(steps):
+        cells = rng.choice(config.n_cells, size=candidates, replace=False)
+        for cell in cells:
+            reference.reward(sigma, visited, int(cell), config.reward)
+        visited.add(int(cells[0]))
+    return steps, time.perf_counter() - start
+
+
+def _peak_memory_mib(config: EnvConfig) -> float:
+    """Peak traced memory (MiB) of building the env and running one random episode."""
+    tracemalloc.start()
+    env = InfoSamplingEnv(config)
+    _random_rollouts(env, 1)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    return peak / 2**20
+
+
+def run(quick: bool = False, out_dir: str | Path = "results/bench") -> pd.DataFrame:
+    """Run the benchmark, write ``out_dir/env.csv`` and return the table."""
+    rows = []
+    for world in QUICK_WORLDS if quick else WORLDS:
+        config = world.config
+        env = InfoSamplingEnv(config)
+        peak = _peak_memory_mib(config)
+        steps, seconds = _random_rollouts(env, world.fast_episodes)
+        n_naive, naive_seconds = _naive(config, world.naive_steps, candidates=1)
+        decisions, sspg_seconds = _sspg_decisions(env, max(1, world.fast_episodes // 3))
+        n_naive_d, naive_d_seconds = _naive(config, max(1, world.naive_steps // 8), candidates=8)
+        common = {
+            "height": world.height,
+            "width": world.width,
+            "n_robots": world.n_robots,
+            "budget_pct": world.budget_pct,
+            "budget_moves": config.budget_moves,
+            "reward": config.reward,
+            "lengthscale": config.lengthscale,
+            "nugget": config.nugget,
+            "peak_mib": round(peak, 1),
+            "machine": platform.processor() or platform.machine(),
+            "python": platform.python_version(),
+            "numpy": np.__version__,
+        }
+        for what, n, sec, nn, nsec in (
+            ("random_rollout_robot_steps", steps, seconds, n_naive, naive_seconds),
+            ("sspg_decisions", decisions, sspg_seconds, n_naive_d, naive_d_seconds),
+        ):
+            fast_rate, naive_rate = n / sec, nn / nsec
+            rows.append(
+                {
+                    "benchmark": what,
+                    **common,
+                    "fast_per_s": fast_rate,
+                    "naive_per_s": naive_rate,
+                    "speedup": fast_rate / naive_rate,
+                    "fast_count": n,
+                    "fast_seconds": sec,
+                    "naive_count": nn,
+                    "naive_seconds": nsec,
+                }
+            )
+    table = pd.DataFrame(rows)
+    write_csv_atomic(table, Path(out_dir) / "env.csv")
+    return table
+
+
+def format_table(table: pd.DataFrame) -> str:
+    lines = [
+        f"{'world':<22} {'benchmark':<28} {'fast /s':>10} {'naive /s':>10} {'speedup':>9} {'peak MiB':>9}"
+    ]
+    for r in table.itertuples():
+        world = f"{r.height}×{r.width}, {r.n_robots} robots, {r.budget_moves} mv"
+        lines.append(
+            f"{world:<22} {r.benchmark:<28} {r.fast_per_s:>10.0f} {r.naive_per_s:>10.2f} "
+            f"{r.speedup:>8.0f}× {r.peak_mib:>9.1f}"
+        )
+    return "\n".join(lines)

@@ -1,0 +1,14 @@
+"""The benchmark runs and writes its table (speed is reported, never asserted)."""
+
+import pandas as pd
+
+from suite.bench import env as bench_env
+
+
+def test_bench_env_quick_writes_table(tmp_path):
+    table = bench_env.run(quick=True, out_dir=tmp_path)
+    saved = pd.read_csv(tmp_path / "env.csv")
+    assert len(saved) == len(table) == 4
+    assert set(saved["benchmark"]) == {"random_rollout_robot_steps", "sspg_decisions"}
+    assert (saved["fast_per_s"] > 0).all() and (saved["naive_per_s"] > 0).all()
+    assert "speedup" in bench_env.format_table(table)

@@ -1,0 +1,34 @@
+# Every target runs inside .venv, made by `make install`.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+export OMP_NUM_THREADS ?= 1
+export OPENBLAS_NUM_THREADS ?= 1
+export MKL_NUM_THREADS ?= 1
+
+.PHONY: install test lint bench-env demo
+
+$(BIN)/python:
+	$(PY) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+
+# torch first, pinned: on this bench's machines the CPU build of 2.13.0 lies on disk; an unpinned
+# torch would pull a multi-GB CUDA build.
+install: $(BIN)/python
+	$(BIN)/pip install --quiet "torch==2.13.0" || $(BIN)/pip install --quiet "torch>=2.3"
+	$(BIN)/pip install --quiet -e ".[dev]"
+
+test: install
+	$(BIN)/python -m pytest -q
+
+lint: install
+	$(BIN)/ruff check suite tests
+	$(BIN)/ruff format --check suite tests
+	$(BIN)/mypy suite
+
+bench-env: install
+	$(BIN)/python -m suite.bench env
+
+demo: install
+	$(BIN)/python -m suite.evaluate --method sspg --robots 7 --budget-pct 40 --episodes 10 --seed 0 \
+		--out results/demo/sspg.csv --figure results/demo/sspg.png

@@ -15,7 +15,9 @@ def test_residual_variance_matches_the_env():
     rng = np.random.default_rng(0)
     while env.agents:
         env.step(dict(zip(env.agents, rng.integers(0, 8, size=3).tolist())))
-    np.testing.assert_allclose(residual_variance(cfg, env.paths), env.posterior_variance(), atol=1e-10)
+    np.testing.assert_allclose(
+        residual_variance(cfg, env.paths), env.posterior_variance(), atol=1e-10
+    )
 
 
 def test_figure_has_one_panel_per_method(tmp_path):

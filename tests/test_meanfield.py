@@ -1,0 +1,155 @@
+"""The mean action and the parameter-shared VecEnv's SB3 contract."""
+
+import numpy as np
+import pytest
+from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+from suite.env import EnvConfig, InfoSamplingEnv
+from suite.meanfield import MeanFieldConfig, MeanFieldVecEnv, mean_action
+
+CFG = EnvConfig(height=6, width=5, n_robots=3, budget=4)
+
+
+def _onehot(a):
+    out = np.zeros(8)
+    out[a] = 1.0
+    return out
+
+
+def test_mean_action_formula():
+    actions = np.array([0, 2, 2, 7])
+    pos = np.array([[0, 0], [0, 1], [5, 5], [0, 2]])
+    mf = mean_action(actions, pos)
+    np.testing.assert_allclose(mf[0], (_onehot(2) + _onehot(2) + _onehot(7)) / 3)
+    np.testing.assert_allclose(mf[2], (_onehot(0) + _onehot(2) + _onehot(7)) / 3)
+    with_self = mean_action(actions, pos, include_self=True)
+    np.testing.assert_allclose(with_self[0], (_onehot(0) + 2 * _onehot(2) + _onehot(7)) / 4)
+    near = mean_action(actions, pos, radius=1.0)
+    np.testing.assert_allclose(near[0], _onehot(2))  # only robot 1 within 1 cell
+    np.testing.assert_allclose(near[2], np.zeros(8))  # nobody near robot 2
+    np.testing.assert_allclose(near[1], (_onehot(0) + _onehot(7)) / 2)
+    np.testing.assert_allclose(mean_action(None, pos), np.zeros((4, 8)))
+    assert np.allclose(mf.sum(axis=1), 1.0)
+
+
+@pytest.mark.parametrize(
+    "kwargs", [dict(radius=-1.0), dict(radius=float("nan")), dict(include_self=1)]
+)
+def test_meanfield_config_errors(kwargs):
+    with pytest.raises(ValueError, match="radius|include_self"):
+        MeanFieldConfig(**kwargs)
+
+
+@pytest.mark.parametrize(
+    "meanfield", [MeanFieldConfig(), MeanFieldConfig(True), MeanFieldConfig(radius=2.0)]
+)
+def test_mean_action_slice_after_every_step(meanfield):
+    venv = MeanFieldVecEnv(CFG, n_worlds=2, meanfield=meanfield)
+    venv.seed(3)
+    obs = venv.reset()
+    assert obs.shape == (6, 3 + 8) and obs.dtype == np.float32
+    np.testing.assert_array_equal(obs[:, 3:], 0.0)
+    rng = np.random.default_rng(0)
+    for t in range(CFG.budget):
+        actions = rng.integers(0, 8, size=6)
+        obs, _, dones, infos = venv.step(actions)
+        for w, world in enumerate(venv.worlds):
+            block = slice(3 * w, 3 * w + 3)
+            if t < CFG.budget - 1:
+                want = mean_action(
+                    actions[block], world.positions, meanfield.include_self, meanfield.radius
+                )
+                np.testing.assert_allclose(obs[block, 3:], want, rtol=1e-6)
+            else:  # the world was reset in this step: the terminal observation keeps the mean action
+                term = np.stack([infos[j]["terminal_observation"] for j in range(3 * w, 3 * w + 3)])
+                assert np.all(term[:, 2] == 0.0)  # no budget left
+                assert np.allclose(term[:, 3:].sum(axis=1), 1.0) or meanfield.radius is not None
+                np.testing.assert_array_equal(obs[block, 3:], 0.0)
+
+
+def test_truncation_and_terminal_observation_at_budget_end():
+    venv = MeanFieldVecEnv(CFG, n_worlds=2)
+    venv.reset()
+    for t in range(CFG.budget):
+        obs, rewards, dones, infos = venv.step(np.full(6, 4))
+        assert dones.all() == (t == CFG.budget - 1)
+        assert all(info["TimeLimit.truncated"] == (t == CFG.budget - 1) for info in infos)
+    assert all("terminal_observation" in info for info in infos)
+    assert all("team_return" in info for info in infos)
+    np.testing.assert_allclose(obs[:, 2], 1.0)  # fresh episode: full budget left
+
+
+def test_seed_is_consumed_by_the_next_reset_and_reproduces():
+    a, b = MeanFieldVecEnv(CFG, 3), MeanFieldVecEnv(CFG, 3)
+    a.seed(7)
+    b.seed(7)
+    np.testing.assert_array_equal(a.reset(), b.reset())
+    starts = [w.start_cells for w in a.worlds]
+    assert starts[0] != starts[1]  # each world its own seed
+    env = InfoSamplingEnv(CFG)
+    env.reset(seed=7 + 3)  # world 1 gets seed + 1 * n_robots
+    assert env.start_cells == starts[1]
+    a.reset()  # the seed was used once: a second reset draws new starts
+    assert [w.start_cells for w in a.worlds] != starts
+    rng = np.random.default_rng(1)
+    a.seed(9)
+    b.seed(9)
+    a.reset(), b.reset()
+    for _ in range(10):  # through an auto-reset
+        act = rng.integers(0, 8, size=9)
+        ra, rb = a.step(act), b.step(act)
+        np.testing.assert_array_equal(ra[0], rb[0])
+        np.testing.assert_array_equal(ra[1], rb[1])
+
+
+def test_rewards_are_the_worlds_rewards():
+    venv = MeanFieldVecEnv(CFG, n_worlds=1)
+    venv.seed(0)
+    venv.reset()
+    env = InfoSamplingEnv(CFG)
+    env.reset(seed=0)
+    rng = np.random.default_rng(2)
+    for _ in range(CFG.budget):
+        act = rng.integers(0, 8, size=3)
+        _, rewards, _, _ = venv.step(act)
+        _, want, *_ = env.step({f"robot_{i}": int(a) for i, a in enumerate(act)})
+        np.testing.assert_allclose(rewards, [want[f"robot_{i}"] for i in range(3)], rtol=1e-6)
+
+
+def test_vecmonitor_counts_whole_team_episodes():
+    venv = VecMonitor(MeanFieldVecEnv(CFG, n_worlds=2))
+    venv.seed(0)
+    venv.reset()
+    episodes = []
+    for _ in range(3 * CFG.budget):
+        _, _, dones, infos = venv.step(np.random.default_rng(0).integers(0, 8, size=6))
+        episodes += [
+            info["episode"] | {"team": info["team_return"], "j": j}
+            for j, info in enumerate(infos)
+            if "episode" in info
+        ]
+    # 3 team episodes in each of 2 worlds: one record per robot, each the whole team episode
+    assert len(episodes) == 3 * 2 * 3
+    assert all(e["l"] == CFG.budget for e in episodes)
+    for k in range(0, len(episodes), 3):
+        team = episodes[k : k + 3]
+        assert sum(e["r"] for e in team) == pytest.approx(team[0]["team"], abs=1e-4)
+
+
+def test_vecnormalize_and_attribute_access():
+    venv = VecNormalize(MeanFieldVecEnv(CFG, n_worlds=2))
+    obs = venv.reset()
+    assert obs.shape == (6, 11)
+    venv.step(np.zeros(6, dtype=int))
+    inner = venv.venv
+    assert inner.get_attr("budget") == [CFG.budget] * 6
+    assert inner.get_attr("timestep", indices=[0, 4]) == [1, 1]
+    inner.set_attr("render_mode", "rgb_array", indices=[3])
+    assert inner.get_attr("render_mode") == [None] * 3 + ["rgb_array"] * 3
+    calls = inner.env_method("objective", indices=[0, 1, 2, 3])
+    assert calls[0] == calls[1] == calls[2] and len(calls) == 4
+    assert inner.env_is_wrapped(VecMonitor) == [False] * 6
+    with pytest.raises(ValueError, match=r"indices must be in \[0, 5\]"):
+        inner.get_attr("budget", indices=[6])
+    with pytest.raises(ValueError, match="one action per sub-env"):
+        inner.step(np.zeros(5, dtype=int))

@@ -278,7 +278,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     limit_threads()
     policy = make(args.method, config) if args.model is None else cls.load(args.model, config)
-    rows = evaluate(config, policy, args.episodes, args.seed, progress=not args.no_progress)
+    extra = {"model": str(args.model)} if args.model is not None else None
+    rows = evaluate(
+        config, policy, args.episodes, args.seed, progress=not args.no_progress, extra=extra
+    )
     write_csv_atomic(rows, args.out)
     print(format_summary(summarize(rows)))
     print(f"rows: {args.out}")

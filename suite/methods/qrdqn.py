@@ -1,0 +1,28 @@
+"""QR-DQN (sb3-contrib), parameter-shared over the mean-field VecEnv."""
+
+from __future__ import annotations
+
+from sb3_contrib import QRDQN
+
+from suite.methods.base import register
+from suite.methods.sb3_common import SB3Learner
+
+
+@register
+class QRDQNLearner(SB3Learner):
+    name = "qrdqn"
+    summary = "QR-DQN (sb3-contrib), one quantile network shared by all robots, mean action in the observation"
+    algorithm = QRDQN
+    hyperparameters = {
+        "learning_rate": 1e-3,
+        "buffer_size": 50_000,
+        "learning_starts": 500,
+        "batch_size": 128,
+        "gamma": 0.99,
+        "train_freq": 1,
+        "gradient_steps": 1,
+        "target_update_interval": 500,
+        "exploration_fraction": 0.5,
+        "exploration_final_eps": 0.05,
+        "policy_kwargs": {"net_arch": [64, 64], "n_quantiles": 25},
+    }

@@ -1,0 +1,104 @@
+"""Train a learning method on a world; write DIR/model.zip, DIR/config.json and TensorBoard logs.
+
+    python -m suite.train --method ppo --robots 7 --budget-pct 40 --starts fixed --episodes 500 \\
+        --seed 0 --out runs/ppo
+
+``--timesteps`` counts robot-steps (SB3's count: one step of one robot); ``--episodes E`` is E team
+episodes, i.e. E × robots × budget robot-steps.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from suite.evaluate import add_world_arguments, config_from_args
+from suite.meanfield import MeanFieldConfig
+from suite.methods import METHODS
+
+
+def build_parser() -> argparse.ArgumentParser:
+    learners = sorted(name for name, cls in METHODS.items() if cls.learns)
+    parser = argparse.ArgumentParser(
+        prog="python -m suite.train",
+        description="Train a learning method (parameter-shared over the robots) and save it.",
+    )
+    parser.add_argument("--method", required=True, help=f"one of {learners}")
+    add_world_arguments(parser)
+    length = parser.add_mutually_exclusive_group(required=True)
+    length.add_argument(
+        "--timesteps", type=int, help="robot-steps to train for (SB3's count: one robot, one step)"
+    )
+    length.add_argument(
+        "--episodes",
+        type=int,
+        help="team episodes to train for (= episodes × robots × budget robot-steps)",
+    )
+    parser.add_argument("--seed", type=int, default=0, help="training seed (default %(default)s)")
+    parser.add_argument("--out", required=True, help="output directory")
+    parser.add_argument(
+        "--worlds", type=int, help="worlds stepped together (default: the method's)"
+    )
+    parser.add_argument(
+        "--include-self",
+        action="store_true",
+        help="mean action over the whole group, self included",
+    )
+    parser.add_argument("--radius", type=float, help="mean action over robots within this distance")
+    parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        config = config_from_args(args)
+        if args.method not in METHODS or not METHODS[args.method].learns:
+            learners = sorted(name for name, cls in METHODS.items() if cls.learns)
+            raise ValueError(
+                f"method must be a learning method, one of {learners}; got {args.method!r}"
+            )
+        if args.timesteps is not None and args.timesteps < 1:
+            raise ValueError(f"timesteps must be an integer ≥ 1, got {args.timesteps}")
+        if args.episodes is not None and args.episodes < 1:
+            raise ValueError(f"episodes must be an integer ≥ 1, got {args.episodes}")
+        if args.seed < 0:
+            raise ValueError(f"seed must be an integer ≥ 0, got {args.seed}")
+        if args.worlds is not None and args.worlds < 1:
+            raise ValueError(f"worlds must be an integer ≥ 1, got {args.worlds}")
+        meanfield = MeanFieldConfig(include_self=args.include_self, radius=args.radius)
+        out = Path(args.out)
+        if out.exists() and not out.is_dir():
+            raise ValueError(f"out: {args.out!r} exists and is not a directory")
+    except ValueError as err:
+        parser.error(str(err))
+    from suite.threads import limit_threads
+
+    limit_threads()
+    timesteps = args.timesteps or args.episodes * config.n_robots * config.budget_moves
+    cls = METHODS[args.method]
+    start = time.perf_counter()
+    learner = cls.train(  # type: ignore[attr-defined]
+        config,
+        timesteps,
+        seed=args.seed,
+        out_dir=out,
+        progress_bar=not args.no_progress,
+        meanfield=meanfield,
+        n_worlds=args.worlds,
+    )
+    seconds = time.perf_counter() - start
+    print(
+        f"{args.method}: {timesteps} robot-steps in {seconds:.1f} s "
+        f"({timesteps / seconds:.0f} robot-steps/s); model: {out / 'model.zip'}"
+    )
+    del learner
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,157 @@
+"""Every learner from the registry: save/load, n→m robots, determinism, and that it learns."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from suite.env import EnvConfig, InfoSamplingEnv
+from suite.evaluate import evaluate
+from suite.evaluate import main as evaluate_main
+from suite.methods import METHODS
+from suite.train import main as train_main
+
+LEARNERS = sorted(name for name, cls in METHODS.items() if cls.learns)
+SMALL = EnvConfig(height=5, width=5, n_robots=2, budget=4, starts="fixed")
+
+# The learning world: 6×6, 2 robots, 8 moves each, fixed starts (start_seed 0). Over 10 evaluation
+# episodes RW reaches 2.66 nats and SSPG 10.35. LEARNING[name] = (robot-steps, required objective):
+# the requirement is 2× RW (5.3 nats); the trained objectives measured over training seeds 0, 1, 2
+# are in the comment of each line.
+LEARN_WORLD = EnvConfig(height=6, width=6, n_robots=2, budget=8, starts="fixed")
+LEARNING = {
+    "dqn": (15_000, 5.3),  # 8.59, 8.59, 9.05
+    "ppo": (25_000, 5.3),  # 8.71, 7.79, 8.27 (12,000 robot-steps gave 3.87, 4.83, 6.10)
+    "qrdqn": (15_000, 5.3),  # 9.48, 7.09, 8.14
+    "recurrent_ppo": (30_000, 5.3),  # 7.57, 8.59, 9.49
+}
+
+
+def _objective(rows: pd.DataFrame) -> float:
+    return float(rows.groupby("episode")["objective"].first().mean())
+
+
+def test_every_learner_has_a_learning_test():
+    assert set(LEARNERS) <= set(LEARNING), "add the new learner to LEARNING with a measured budget"
+
+
+@pytest.mark.parametrize("name", LEARNERS)
+def test_save_load_round_trip_and_other_team_sizes(name, tmp_path):
+    learner = METHODS[name].train(SMALL, 400, seed=0, out_dir=tmp_path)
+    assert (tmp_path / "model.zip").is_file()
+    info = json.loads((tmp_path / "config.json").read_text())
+    assert info["method"] == name and info["world"]["n_robots"] == 2
+    loaded = METHODS[name].load(tmp_path / "model.zip", SMALL)
+    a = evaluate(SMALL, learner, episodes=2, seed=0)
+    b = evaluate(SMALL, loaded, episodes=2, seed=0)
+    assert a["path"].tolist() == b["path"].tolist()
+    # the mean-action feature has a fixed size: a model trained with 2 robots acts for 4
+    four = SMALL.replace(n_robots=4, starts="random")
+    rows = evaluate(four, METHODS[name].load(tmp_path / "model.zip", four), episodes=2, seed=1)
+    assert len(rows) == 2 * 4 and np.isfinite(rows["objective"]).all()
+    with pytest.raises(ValueError, match="trained on observations of shape"):
+        METHODS[name].load(tmp_path / "model.zip", SMALL.replace(obs_mode="local"))
+
+
+@pytest.mark.parametrize("name", LEARNERS)
+def test_determinism_same_seed_identical_rows(name):
+    rows = [evaluate(SMALL, METHODS[name].train(SMALL, 600, seed=3), 3, seed=5) for _ in range(2)]
+    cols = [c for c in rows[0].columns if c != "episode_seconds"]
+    assert rows[0][cols].equals(rows[1][cols])
+
+
+@pytest.mark.parametrize("name", LEARNERS)
+def test_learns_beyond_random_waypoint(name):
+    timesteps, required = LEARNING[name]
+    learner = METHODS[name].train(LEARN_WORLD, timesteps, seed=0)
+    learned = _objective(evaluate(LEARN_WORLD, learner, episodes=10, seed=0))
+    rw = _objective(evaluate(LEARN_WORLD, "rw", episodes=10, seed=0))
+    assert rw == pytest.approx(2.66, abs=0.01)  # the calibration this test was sized on
+    assert learned >= required, f"{name}: {learned:.2f} nats after {timesteps} robot-steps"
+
+
+def test_train_and_evaluate_cli(tmp_path, capsys):
+    out = tmp_path / "run"
+    code = train_main(
+        [
+            "--method",
+            "dqn",
+            "--height",
+            "5",
+            "--width",
+            "5",
+            "--robots",
+            "2",
+            "--budget",
+            "4",
+            "--episodes",
+            "20",
+            "--seed",
+            "1",
+            "--out",
+            str(out),
+            "--no-progress",
+        ]
+    )
+    assert code == 0
+    assert "160 robot-steps" in capsys.readouterr().out  # 20 episodes × 2 robots × 4 moves
+    assert any((out / "tensorboard").rglob("events.out.tfevents*"))
+    rows_path = tmp_path / "rows.csv"
+    evaluate_main(
+        [
+            "--method",
+            "dqn",
+            "--model",
+            str(out / "model.zip"),
+            "--height",
+            "5",
+            "--width",
+            "5",
+            "--robots",
+            "3",
+            "--budget",
+            "4",
+            "--episodes",
+            "2",
+            "--out",
+            str(rows_path),
+            "--no-progress",
+        ]
+    )
+    rows = pd.read_csv(rows_path)
+    assert len(rows) == 6 and set(rows["method"]) == {"dqn"}
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--method", "rw", "--timesteps", "10"], r"method must be a learning method"),
+        (["--method", "ppo", "--timesteps", "0"], r"timesteps must be an integer ≥ 1"),
+        (["--method", "ppo", "--timesteps", "5", "--episodes", "3"], r"not allowed with argument"),
+        (
+            ["--method", "ppo", "--timesteps", "5", "--radius", "-2"],
+            r"radius must be None or a finite number ≥ 0",
+        ),
+        (
+            ["--method", "ppo", "--timesteps", "5", "--lengthscale", "0"],
+            r"lengthscale must be a finite number > 0",
+        ),
+    ],
+)
+def test_train_cli_rejects_bad_input(tmp_path, capsys, args, message):
+    out = tmp_path / "run"
+    with pytest.raises(SystemExit) as exit_info:
+        train_main(args + ["--out", str(out)])
+    assert exit_info.value.code == 2
+    import re
+
+    assert re.search(message, capsys.readouterr().err)
+    assert not out.exists()
+
+
+def test_learner_cannot_act_untrained():
+    with pytest.raises(ValueError, match="learns: train it or load it"):
+        METHODS["ppo"](SMALL)
+    env = InfoSamplingEnv(SMALL)
+    env.reset(seed=0)

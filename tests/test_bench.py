@@ -12,3 +12,15 @@ def test_bench_env_quick_writes_table(tmp_path):
     assert set(saved["benchmark"]) == {"random_rollout_robot_steps", "sspg_decisions"}
     assert (saved["fast_per_s"] > 0).all() and (saved["naive_per_s"] > 0).all()
     assert "speedup" in bench_env.format_table(table)
+
+
+def test_bench_learners_quick_writes_table(tmp_path):
+    from suite.bench import learners as bench_learners
+    from suite.methods import METHODS
+
+    table = bench_learners.run(quick=True, out_dir=tmp_path)
+    saved = pd.read_csv(tmp_path / "learners.csv")
+    learners = {n for n, c in METHODS.items() if c.learns}
+    assert set(saved.loc[saved["benchmark"] == "training_robot_steps", "method"]) == learners
+    assert (saved["per_s"] > 0).all()
+    assert "overhead" in bench_learners.format_table(table)

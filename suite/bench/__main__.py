@@ -1,4 +1,4 @@
-"""python -m suite.bench {env} [--quick] [--out-dir results/bench]"""
+"""python -m suite.bench {env,learners} [--quick] [--out-dir results/bench]"""
 
 from __future__ import annotations
 
@@ -13,7 +13,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         description="Throughput benchmarks, each against a reference run in the same process, on one core.",
     )
     parser.add_argument(
-        "what", choices=["env"], help="env: world throughput vs the naive reference"
+        "what",
+        choices=["env", "learners"],
+        help="env: world throughput vs the naive reference; learners: training throughput",
     )
     parser.add_argument(
         "--quick", action="store_true", help="small worlds and few steps (a smoke run)"
@@ -25,10 +27,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     from suite.threads import limit_threads
 
     limit_threads()
-    from suite.bench import env as bench_env
-
-    table = bench_env.run(quick=args.quick, out_dir=args.out_dir)
-    print(bench_env.format_table(table))
+    if args.what == "env":
+        from suite.bench import env as bench
+    else:
+        from suite.bench import learners as bench  # type: ignore[no-redef]
+    table = bench.run(quick=args.quick, out_dir=args.out_dir)
+    print(bench.format_table(table))
     return 0
 
 

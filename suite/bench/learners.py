@@ -1,0 +1,99 @@
+"""Training throughput of every learner, and the mean-field VecEnv's overhead over the bare env.
+
+World: 19×19, 7 robots, budget 40% (21 moves), the paper's Fig. 4 setting. Throughput is robot-steps
+of training per second (SB3's count), on one core, for each learner's default hyperparameters.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from suite.env import EnvConfig, InfoSamplingEnv
+from suite.evaluate import write_csv_atomic
+from suite.meanfield import MeanFieldVecEnv
+from suite.methods import METHODS
+
+WORLD = EnvConfig(height=19, width=19, n_robots=7, budget_pct=40.0)
+QUICK_WORLD = EnvConfig(height=6, width=6, n_robots=2, budget=5)
+
+
+def _vecenv_overhead(config: EnvConfig, team_steps: int, n_worlds: int) -> dict[str, float]:
+    """Seconds per robot-step of the bare env and of the VecEnv, same actions."""
+    rng = np.random.default_rng(0)
+    n = config.n_robots
+    actions = rng.integers(0, 8, size=(team_steps, n_worlds * n))
+    envs = [InfoSamplingEnv(config) for _ in range(n_worlds)]
+    for w, env in enumerate(envs):
+        env.reset(seed=w)
+    start = time.perf_counter()
+    for t in range(team_steps):
+        for w, env in enumerate(envs):
+            if not env.agents:
+                env.reset()
+            env.step(dict(zip(env.possible_agents, actions[t, w * n : (w + 1) * n].tolist())))
+    bare = (time.perf_counter() - start) / (team_steps * n_worlds * n)
+    venv = MeanFieldVecEnv(config, n_worlds=n_worlds)
+    venv.seed(0)
+    venv.reset()
+    start = time.perf_counter()
+    for t in range(team_steps):
+        venv.step(actions[t])
+    vec = (time.perf_counter() - start) / (team_steps * n_worlds * n)
+    return {"bare_us": bare * 1e6, "vecenv_us": vec * 1e6, "overhead": vec / bare - 1}
+
+
+def run(quick: bool = False, out_dir: str | Path = "results/bench") -> pd.DataFrame:
+    """Train each learner briefly, time it, write ``out_dir/learners.csv``; return the table."""
+    config = QUICK_WORLD if quick else WORLD
+    timesteps = 1_000 if quick else 6_000
+    rows = []
+    for name in sorted(n for n, cls in METHODS.items() if cls.learns):
+        cls = METHODS[name]
+        start = time.perf_counter()
+        cls.train(config, timesteps, seed=0)  # type: ignore[attr-defined]
+        seconds = time.perf_counter() - start
+        rows.append(
+            {
+                "benchmark": "training_robot_steps",
+                "method": name,
+                "robot_steps": timesteps,
+                "seconds": seconds,
+                "per_s": timesteps / seconds,
+            }
+        )
+    overhead = _vecenv_overhead(config, team_steps=40 if quick else 200, n_worlds=4)
+    rows.append(
+        {
+            "benchmark": "vecenv_overhead",
+            "method": "",
+            "robot_steps": (40 if quick else 200) * 4 * config.n_robots,
+            "seconds": np.nan,
+            "per_s": 1e6 / overhead["vecenv_us"],
+            **overhead,
+        }
+    )
+    table = pd.DataFrame(rows)
+    for key in ("height", "width", "n_robots", "budget_moves"):
+        table[key] = getattr(config, key)
+    write_csv_atomic(table, Path(out_dir) / "learners.csv")
+    return table
+
+
+def format_table(table: pd.DataFrame) -> str:
+    first = table.iloc[0]
+    lines = [
+        f"world {first.height}×{first.width}, {first.n_robots} robots, {first.budget_moves} moves",
+        f"{'benchmark':<24} {'method':<16} {'robot-steps/s':>14}",
+    ]
+    for r in table.itertuples():
+        lines.append(f"{r.benchmark:<24} {r.method:<16} {r.per_s:>14.0f}")
+    over = table[table["benchmark"] == "vecenv_overhead"].iloc[0]
+    lines.append(
+        f"VecEnv step {over.vecenv_us:.1f} µs/robot-step vs bare env {over.bare_us:.1f} µs "
+        f"(overhead {100 * over.overhead:.0f}%)"
+    )
+    return "\n".join(lines)

@@ -198,3 +198,51 @@ def test_planner_gains_equal_step_rewards():
             actions[agent] = a
     _, rewards, *_ = env.step(actions)
     assert rewards == pytest.approx(planned, abs=1e-12)
+
+
+@pytest.mark.parametrize(
+    "config",
+    [
+        EnvConfig(height=6, width=5, n_robots=3, budget=6),
+        EnvConfig(height=7, width=7, n_robots=4, budget=5, obs_mode="local", reward="eq4"),
+        EnvConfig(
+            height=5, width=8, n_robots=2, budget=9, obs_mode="global", lengthscale=2.0, nugget=1e-8
+        ),
+        EnvConfig(height=3, width=3, n_robots=5, budget=7, starts="fixed"),
+        EnvConfig(height=12, width=12, n_robots=6, budget=9, lengthscale=1.7, nugget=1e-7),
+    ],
+    ids=["paper", "local-eq4", "global-ill-conditioned", "crowded", "12x12"],
+)
+def test_vectorised_world_batch_equals_the_env_step_by_step(config):
+    from suite.env import WorldBatch
+
+    fast = WorldBatch(config, 5, vectorised=True)
+    slow = WorldBatch(config, 5, vectorised=False)
+    rng = np.random.default_rng(0)
+    for seeds in (list(range(5)), [None] * 5, [7, 8, 9, 10, 11]):
+        np.testing.assert_allclose(fast.reset(seeds), slow.reset(seeds), atol=1e-6)
+        for _ in range(config.budget_moves):
+            actions = rng.integers(0, 8, size=(5, config.n_robots))
+            (oa, ra, da), (ob, rb, db) = fast.step(actions), slow.step(actions)
+            np.testing.assert_allclose(ra, rb, rtol=0, atol=1e-9)
+            np.testing.assert_allclose(oa, ob, atol=1e-6)
+            assert da == db
+        for w in range(5):
+            assert fast.paths(w) == slow.paths(w)
+            assert fast.start_cells(w) == slow.start_cells(w)
+            assert fast.objective(w) == pytest.approx(slow.objective(w), abs=1e-9)
+            np.testing.assert_allclose(
+                fast.posterior_variance(w), slow.posterior_variance(w), atol=1e-10
+            )
+        np.testing.assert_allclose(fast.returns(), slow.returns(), atol=1e-9)
+
+
+def test_world_batch_falls_back_where_it_cannot_vectorise():
+    from suite.env import WorldBatch
+
+    assert not WorldBatch(EnvConfig(height=5, width=5, n_robots=2, reward="diag"), 2).vectorised
+    assert not WorldBatch(EnvConfig(height=40, width=30, n_robots=2, budget=2), 2).vectorised
+    with pytest.raises(ValueError, match="vectorised: needs at most 1024 cells"):
+        WorldBatch(EnvConfig(height=5, width=5, n_robots=2, reward="diag"), 2, vectorised=True)
+    with pytest.raises(ValueError, match="n_worlds must be an integer ≥ 1"):
+        WorldBatch(EnvConfig(), 0)

@@ -98,6 +98,12 @@ class InfoSamplingEnv(ParallelEnv):
     def reset(
         self, seed: int | None = None, options: dict | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, dict]]:
+        """Start an episode; ``seed`` seeds the start cells (``starts="random"``)."""
+        obs = self.reset_team(seed)
+        return {a: obs[i] for i, a in enumerate(self.agents)}, self._infos()
+
+    def reset_team(self, seed: int | None = None) -> np.ndarray:
+        """The array form of ``reset`` for learners: observations (n, d) float32."""
         if seed is not None:
             self._np_random = np.random.default_rng(seed)
             for i, agent in enumerate(self.possible_agents):
@@ -121,28 +127,16 @@ class InfoSamplingEnv(ParallelEnv):
         self.returns = np.zeros(cfg.n_robots)
         self.paths = [[(int(r), int(c))] for r, c in self.positions]
         self.agents = self.possible_agents[:]
-        return self._observations(), self._infos()
+        return self._observation_array()
 
     def step(
         self, actions: Mapping[str, Any]
     ) -> tuple[dict, dict[str, float], dict[str, bool], dict[str, bool], dict[str, dict]]:
         moves = self._checked_actions(actions)
-        rewards = np.zeros(self.n_robots)
-        targets = [self._target_cell(i, action) for i, action in enumerate(moves)]
-        self._state.prepare([c for c in targets if c is not None])
-        for i, cell in enumerate(targets):
-            if cell is not None:
-                self.positions[i] = divmod(cell, self.width)
-                rewards[i] = self._state.visit(cell)
-            self.paths[i].append((int(self.positions[i, 0]), int(self.positions[i, 1])))
-        self._state.commit()
-        self.timestep += 1
-        self.returns += rewards
-        done = self.timestep >= self.budget
         agents = self.agents
-        obs = self._observations()
+        obs, rewards, done = self.step_team(np.array(moves))
         out = (
-            obs,
+            {a: obs[i] for i, a in enumerate(agents)},
             {a: float(rewards[i]) for i, a in enumerate(agents)},
             {a: False for a in agents},
             {a: done for a in agents},
@@ -151,6 +145,31 @@ class InfoSamplingEnv(ParallelEnv):
         if done:
             self.agents = []
         return out
+
+    def step_team(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
+        """The array form of ``step`` for learners: (obs (n, d) float32, rewards (n,), done).
+
+        ``actions`` holds one action in [0, 8) per robot, in robot order; they are not re-checked
+        here (``step`` checks them). After ``done`` the caller resets the env.
+        """
+        if self.timestep >= self.budget:
+            raise ValueError("actions: the episode is over (budget spent); call reset() first")
+        target = self.positions + _MOVES[actions]
+        on_grid = (
+            (target[:, 0] >= 0)
+            & (target[:, 0] < self.height)
+            & (target[:, 1] >= 0)
+            & (target[:, 1] < self.width)
+        )
+        self.positions[on_grid] = target[on_grid]
+        cells = (target[:, 0] * self.width + target[:, 1]).tolist()
+        rewards = self._state.visit_many([c if ok else None for c, ok in zip(cells, on_grid)])
+        for i, path in enumerate(self.paths):
+            path.append((int(self.positions[i, 0]), int(self.positions[i, 1])))
+        self._state.commit()
+        self.timestep += 1
+        self.returns += rewards
+        return self._observation_array(), rewards, self.timestep >= self.budget
 
     def _checked_actions(self, actions: Mapping[str, Any]) -> list[int]:
         if not self.agents:
@@ -192,6 +211,10 @@ class InfoSamplingEnv(ParallelEnv):
 
     # ------------------------------------------------------------------------- observations
     def _observations(self) -> dict[str, np.ndarray]:
+        obs = self._observation_array()
+        return {a: obs[i] for i, a in enumerate(self.agents)}
+
+    def _observation_array(self) -> np.ndarray:
         cfg = self.config
         scale = np.array([max(self.height - 1, 1), max(self.width - 1, 1)], dtype=np.float64)
         own = self.positions / scale
@@ -212,8 +235,7 @@ class InfoSamplingEnv(ParallelEnv):
                 parts += [std_patches, vis_patches]
             else:
                 parts.append(np.broadcast_to(std.ravel(), (self.n_robots, std.size)))
-        obs = np.concatenate(parts, axis=1).astype(np.float32)
-        return {a: obs[i] for i, a in enumerate(self.agents)}
+        return np.concatenate(parts, axis=1).astype(np.float32)
 
     def _infos(self) -> dict[str, dict]:
         return {

@@ -50,6 +50,8 @@ class IncrementalConditioner:
     :param capacity: the largest number of cells that will ever be conditioned on.
     :param describe: text naming the prior's parameters, for error messages.
     :param quantity: what the conditional diagonal is, for error messages.
+    :param track_all_below: track every cell from the start when N is at most this (small grids:
+        updating all rows is cheaper than deciding which rows to update).
     """
 
     def __init__(
@@ -59,7 +61,9 @@ class IncrementalConditioner:
         capacity: int,
         describe: str = "",
         quantity: str = "conditional variance",
+        track_all_below: int = 1024,
     ) -> None:
+        self._track_all_below = track_all_below
         self._quantity = quantity
         self._columns = columns
         self._prior_diag = np.asarray(diag, dtype=np.float64)
@@ -77,9 +81,10 @@ class IncrementalConditioner:
         self.cells: list[int] = []  # committed S, in order
         self.pending: list[int] = []  # P, in order
         self._diag = self._prior_diag.copy()  # c_u(S), valid on tracked cells
-        self._tracked = np.zeros(self.n_cells, dtype=bool)
         self._in_s = np.zeros(self.n_cells, dtype=bool)
-        self._all_tracked = False
+        # with nothing conditioned on, every row W[u] is empty: tracking all is free
+        self._all_tracked = self.n_cells <= self._track_all_below
+        self._tracked = np.full(self.n_cells, self._all_tracked)
         self._version = 0  # bumped whenever S or P changes
         self._whitened: tuple[int, np.ndarray, np.ndarray] | None = None
         self._column_cache: dict[int, np.ndarray] = {}
@@ -172,28 +177,57 @@ class IncrementalConditioner:
     # ----------------------------------------------------------------------------- updates
     def push(self, cell: int) -> float:
         """Condition on one more cell; returns its c(S ∪ P) before the push."""
-        cell = int(cell)
-        b = len(self.pending)
-        if self.size >= self.capacity:
+        return float(self.push_block(np.array([cell]))[0])
+
+    def push_block(self, cells: np.ndarray) -> np.ndarray:
+        """Condition on distinct new cells in order; returns each one's c(S ∪ P ∪ earlier ones).
+
+        One Cholesky factorisation of the block's conditional matrix gives all of them: the i-th
+        squared diagonal entry of chol(C_BB) is the variance of cell i given the cells before it.
+        """
+        cells = np.asarray(cells, dtype=np.intp)
+        m, b, k = len(cells), len(self.pending), len(self.cells)
+        if self.size + m > self.capacity:
             raise RuntimeError(f"conditioner capacity {self.capacity} exceeded")
-        at = np.array([cell])
-        self._track(at)
-        column = self._column_cache.pop(cell, None)
-        self._pending_cols[:, b] = self._columns(at)[:, 0] if column is None else column
-        value = float(self._diag[cell])
+        self._track(cells)
+        cols = self._prior_columns(cells)
+        block = cols[cells]
+        if k:
+            block = block - self._w[cells, :k] @ self._w[cells, :k].T
         if b:
-            row = flush_tiny(self._cross(at)[:, 0])
-            value -= float(row @ row)
-            self._pending_chol[b, :b] = row
-        if not value > 0.0:
+            cross = flush_tiny(self._cross(cells))  # (b, m)
+            block = block - cross.T @ cross
+            self._pending_chol[b : b + m, :b] = cross.T
+        try:
+            chol = np.linalg.cholesky(block)
+            values = np.diag(chol) ** 2
+            ok = bool(np.all(values > 0.0))
+        except np.linalg.LinAlgError:
+            ok = False
+        if not ok:
             raise ConditioningError(
-                f"{self._quantity} {value:.3e} at cell {cell} is not positive: the prior is "
+                f"{self._quantity} is not positive at one of cells {cells.tolist()}: the prior is "
                 f"numerically singular ({self._describe}); increase nugget or reduce lengthscale"
             )
-        self._pending_chol[b, b] = np.sqrt(value)
-        self.pending.append(cell)
+        self._pending_chol[b : b + m, b : b + m] = flush_tiny(chol)
+        self._pending_cols[:, b : b + m] = cols
+        self.pending.extend(cells.tolist())
         self._version += 1
-        return value
+        return values
+
+    def _prior_columns(self, cells: np.ndarray) -> np.ndarray:
+        """M[:, cells], reusing the columns that tracking just computed."""
+        cached = [self._column_cache.pop(c, None) for c in cells.tolist()]
+        missing = [i for i, col in enumerate(cached) if col is None]
+        if len(missing) == len(cells):
+            return self._columns(cells)
+        out = np.empty((self.n_cells, len(cells)))
+        if missing:
+            out[:, missing] = self._columns(cells[missing])
+        for i, col in enumerate(cached):
+            if col is not None:
+                out[:, i] = col
+        return out
 
     def truncate(self, n_pending: int) -> None:
         """Roll the pending block back to its first ``n_pending`` cells."""

@@ -131,6 +131,39 @@ class InformationState:
         self.order.append(cell)
         return reward
 
+    def visit_many(self, cells: Iterable[int | None], earn: bool = True) -> np.ndarray:
+        """Visit cells in order (None = no move); rewards as if visited one by one.
+
+        A cell already visited, or repeated earlier in ``cells``, earns 0. Faster than repeated
+        ``visit``: each conditioner factorises the whole block at once.
+        """
+        cells = list(cells)
+        rewards = np.zeros(len(cells))
+        if self.reward == "diag":  # needs the full posterior after every visit
+            for i, cell in enumerate(cells):
+                if cell is not None:
+                    rewards[i] = self.visit(cell, earn)
+            return rewards
+        fresh: dict[int, int] = {}  # cell -> position of its first visit
+        for i, cell in enumerate(cells):
+            if cell is not None and not self.visited[cell] and cell not in fresh:
+                fresh[int(cell)] = i
+        if not fresh:
+            return rewards
+        block = np.fromiter(fresh, dtype=np.intp, count=len(fresh))
+        where = np.fromiter(fresh.values(), dtype=np.intp, count=len(fresh))
+        var = self.covariance.push_block(block)
+        if self.precision is not None:
+            lam = self.precision.push_block(block)
+            gains = 0.5 * np.log(var * lam)
+        else:
+            gains = 0.5 * np.log(var * self.prior.precision_diag[block])
+        if earn:
+            rewards[where] = gains
+        self.visited[block] = True
+        self.order.extend(block.tolist())
+        return rewards
+
     # ------------------------------------------------------------------- planning and commit
     def checkpoint(self) -> int:
         """A mark to ``rollback`` to: visits after it can be undone until ``commit``."""

@@ -59,20 +59,32 @@ def mean_action(
     radius: float | None = None,
 ) -> np.ndarray:
     """(n, 8) mean one-hot action of each robot's neighbours; zeros when ``actions`` is None."""
-    n = len(positions)
     if actions is None:
-        return np.zeros((n, N_ACTIONS))
+        return np.zeros((len(positions), N_ACTIONS))
+    return mean_action_batch(np.asarray(actions)[None], positions[None], include_self, radius)[0]
+
+
+def mean_action_batch(
+    actions: np.ndarray,
+    positions: np.ndarray,
+    include_self: bool = False,
+    radius: float | None = None,
+) -> np.ndarray:
+    """``mean_action`` for E worlds at once: actions (E, n), positions (E, n, 2) → (E, n, 8)."""
     actions = np.asarray(actions, dtype=np.intp)
-    onehot = np.zeros((n, N_ACTIONS))
-    onehot[np.arange(n), actions] = 1.0
-    weights = np.ones((n, n))
-    if radius is not None:
-        d2 = np.sum((positions[:, None, :] - positions[None, :, :]) ** 2, axis=-1)
+    n_worlds, n = actions.shape
+    onehot = np.zeros((n_worlds, n, N_ACTIONS))
+    np.put_along_axis(onehot, actions[..., None], 1.0, axis=-1)
+    if radius is None:
+        weights = np.ones((1, n, n))
+    else:
+        d2 = np.sum((positions[:, :, None, :] - positions[:, None, :, :]) ** 2, axis=-1)
         weights = (d2 <= radius**2).astype(np.float64)
     if not include_self:
-        np.fill_diagonal(weights, 0.0)
-    counts = weights.sum(axis=1, keepdims=True)
-    return np.divide(weights @ onehot, counts, out=np.zeros((n, N_ACTIONS)), where=counts > 0)
+        weights = weights * (1.0 - np.eye(n))[None]
+    counts = weights.sum(axis=-1, keepdims=True)
+    total = weights @ onehot
+    return np.divide(total, counts, out=np.zeros_like(total), where=counts > 0)
 
 
 class MeanFieldObservation:

@@ -244,6 +244,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--method", required=True, help=f"one of {sorted(METHODS)}")
     parser.add_argument("--model", help="trained model file (learning methods only)")
+    parser.add_argument(
+        "--solution",
+        choices=["policy", "best_episode"],
+        help="for methods that store one: act with the trained policy (default) or replay the "
+        "best training episode (needs fixed or explicit starts)",
+    )
     add_world_arguments(parser)
     parser.add_argument("--episodes", type=int, default=10, help="episodes (default %(default)s)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the episode seed list")
@@ -267,6 +273,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise ValueError(f"model: method {args.method!r} learns; give --model PATH")
         if args.model is not None and not Path(args.model).is_file():
             raise ValueError(f"model: no such file {args.model!r}")
+        if args.solution is not None and not cls.stores_solution:
+            raise ValueError(f"solution: method {args.method!r} stores no solution to replay")
         evaluation_seeds(args.seed, args.episodes)
         for name in ("out", "figure"):
             value = getattr(args, name)
@@ -277,8 +285,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     from suite.threads import limit_threads
 
     limit_threads()
-    policy = make(args.method, config) if args.model is None else cls.load(args.model, config)
-    extra = {"model": str(args.model)} if args.model is not None else None
+    if args.model is None:
+        policy = make(args.method, config)
+    elif args.solution is not None:
+        policy = cls.load(args.model, config, solution=args.solution)  # type: ignore[call-arg]
+    else:
+        policy = cls.load(args.model, config)
+    extra = (
+        {"model": str(args.model), "solution": args.solution or "policy"} if args.model else None
+    )
     rows = evaluate(
         config, policy, args.episodes, args.seed, progress=not args.no_progress, extra=extra
     )

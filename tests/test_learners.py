@@ -16,15 +16,19 @@ LEARNERS = sorted(name for name, cls in METHODS.items() if cls.learns)
 SMALL = EnvConfig(height=5, width=5, n_robots=2, budget=4, starts="fixed")
 
 # The learning world: 6×6, 2 robots, 8 moves each, fixed starts (start_seed 0). Over 10 evaluation
-# episodes RW reaches 2.66 nats and SSPG 10.35. LEARNING[name] = (robot-steps, required objective):
-# the requirement is 2× RW (5.3 nats); the trained objectives measured over training seeds 0, 1, 2
-# are in the comment of each line.
+# episodes RW reaches 2.66 nats and SSPG 10.35. LEARNING[name] = (world, robot-steps, baseline,
+# factor): the trained team objective must reach factor × the baseline's on the same world and
+# seeds. The trained objectives measured over training seeds 0, 1, 2 are in each comment.
 LEARN_WORLD = EnvConfig(height=6, width=6, n_robots=2, budget=8, starts="fixed")
 LEARNING = {
-    "dqn": (15_000, 5.3),  # 8.59, 8.59, 9.05
-    "ppo": (25_000, 5.3),  # 8.71, 7.79, 8.27 (12,000 robot-steps gave 3.87, 4.83, 6.10)
-    "qrdqn": (15_000, 5.3),  # 9.48, 7.09, 8.14
-    "recurrent_ppo": (30_000, 5.3),  # 7.57, 8.59, 9.49
+    "dqn": (LEARN_WORLD, 15_000, "rw", 2.0),  # 8.59, 8.59, 9.05
+    # 12,000 robot-steps gave 3.87, 4.83, 6.10
+    "ppo": (LEARN_WORLD, 25_000, "rw", 2.0),  # 8.71, 7.79, 8.27
+    "qrdqn": (LEARN_WORLD, 15_000, "rw", 2.0),  # 9.48, 7.09, 8.14
+    "recurrent_ppo": (LEARN_WORLD, 30_000, "rw", 2.0),  # 7.57, 8.59, 9.49
+    # the paper's learner against SSPG (10.61 over 3 episodes): 600 episodes of local observations
+    # gave 9.85, 10.30, 11.01 (0.93–1.04 × SSPG); with the paper's observations 6.68, 7.12, 7.04
+    "mf_lstm_dqn": (LEARN_WORLD.replace(obs_mode="local"), 600 * 16, "sspg", 0.8),
 }
 
 
@@ -62,13 +66,16 @@ def test_determinism_same_seed_identical_rows(name):
 
 
 @pytest.mark.parametrize("name", LEARNERS)
-def test_learns_beyond_random_waypoint(name):
-    timesteps, required = LEARNING[name]
-    learner = METHODS[name].train(LEARN_WORLD, timesteps, seed=0)
-    learned = _objective(evaluate(LEARN_WORLD, learner, episodes=10, seed=0))
-    rw = _objective(evaluate(LEARN_WORLD, "rw", episodes=10, seed=0))
-    assert rw == pytest.approx(2.66, abs=0.01)  # the calibration this test was sized on
-    assert learned >= required, f"{name}: {learned:.2f} nats after {timesteps} robot-steps"
+def test_learns_by_the_measured_margin(name):
+    world, timesteps, baseline, factor = LEARNING[name]
+    learner = METHODS[name].train(world, timesteps, seed=0)
+    learned = _objective(evaluate(world, learner, episodes=10, seed=0))
+    reference = _objective(evaluate(world, baseline, episodes=10, seed=0))
+    if baseline == "rw":
+        assert reference == pytest.approx(2.66, abs=0.01)  # the calibration this test was sized on
+    assert learned >= factor * reference, (
+        f"{name}: {learned:.2f} nats after {timesteps} robot-steps; {baseline}: {reference:.2f}"
+    )
 
 
 def test_train_and_evaluate_cli(tmp_path, capsys):

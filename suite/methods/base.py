@@ -29,6 +29,8 @@ class Method(ABC):
     supports_recurrent: ClassVar[bool] = False
     #: reads the Gaussian process at decision time (SSPG does; a learned policy does not)
     uses_gp: ClassVar[bool] = False
+    #: keeps a stored solution (the best training episode) that can be replayed
+    stores_solution: ClassVar[bool] = False
 
     def __init__(self, config: EnvConfig, **kwargs: Any) -> None:
         if kwargs:

@@ -61,7 +61,7 @@ class SB3Learner(Method):
         super().__init__(config)
         if model is None:
             raise ValueError(f"method {self.name!r} learns: train it or load it with --model")
-        self.model = model
+        self.model: Any = model  # an SB3 algorithm, or anything with its predict/save/load
         self.meanfield = meanfield or MeanFieldConfig()
         self.deterministic = deterministic
         self.info = info or {}

@@ -1,0 +1,456 @@
+"""MF-LSTM-DQN: the mean-field recurrent deep Q-learner of Said et al. (IEEE SMC 2021), Algorithm 1.
+
+Each robot's Q-function takes its own observation (location, budget left) and the mean action of
+the other robots at the previous timestep (Eq. 5–6), is an LSTM over the episode, and outputs one
+value per action. Robots act ε-greedily; whole team episodes go to a prioritised episode replay;
+after every episode a batch of stored episodes updates the network with Adam on the mean-squared TD
+error towards r + γ max_a Q_target(x', a, ā') (Eq. 7); the episode with the highest team return is
+kept as the final solution.
+
+Choices the paper leaves open, with their defaults (each an argument):
+
+- parameters shared by all robots (``shared=True``) or one network per robot;
+- target ``"max"`` (the paper) or ``"boltzmann"``: Σ_a π(a) Q_target(x', a), π = softmax(Q/τ), the
+  mean-field value of Yang et al. (2018);
+- mean action of the others (default) or of the whole group (``MeanFieldConfig.include_self``);
+- prioritised episode replay, proportional to the episode's mean |TD error| (default), or uniform;
+- hard target-network updates every ``target_update_interval`` episodes;
+- the last move's target is its reward alone: the budget is in the observation and nothing is
+  earned after it.
+
+Batched: ``n_worlds`` worlds are stepped together and all their robots go through the network in
+one forward pass per timestep; updates run the LSTM over whole episodes at once (every episode has
+exactly ``budget`` steps, so a batch of episodes needs no padding).
+"""
+
+from __future__ import annotations
+
+import copy
+import io
+import json
+import math
+import os
+import time
+import zipfile
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from gymnasium import spaces
+from stable_baselines3.common.logger import Logger
+from stable_baselines3.common.utils import configure_logger
+from tqdm.auto import tqdm
+
+from suite.env import EnvConfig, WorldBatch
+from suite.meanfield import N_ACTIONS, MeanFieldConfig, mean_action_batch
+from suite.methods.mf_lstm_dqn.buffer import EpisodeReplay
+from suite.methods.mf_lstm_dqn.policies import RobotQNetworks
+
+#: ``callback(info)`` after every training episode; returning False stops training.
+EpisodeCallback = Callable[[dict[str, Any]], Any]
+
+TARGETS = ("max", "boltzmann")
+
+
+class MFLSTMDQN:
+    """Mean-field LSTM-DQN (Said et al., "Multi-robot Information Sampling Using Deep Mean Field
+    Reinforcement Learning", IEEE SMC 2021).
+
+    :param config: the training world.
+    :param n_worlds: worlds stepped together (episodes collected per round).
+    :param learning_rate: Adam step size.
+    :param gamma: discount factor.
+    :param hidden_size: width of the input layer and of the LSTM.
+    :param buffer_size: episodes kept in the replay memory.
+    :param batch_size: episodes per gradient step (each gives one sequence per robot).
+    :param learning_starts: episodes collected before the first update.
+    :param gradient_steps_per_episode: gradient steps per collected episode (Algorithm 1: 1).
+    :param target_update_interval: episodes between hard target-network updates.
+    :param target: ``"max"`` (r + γ max Q) or ``"boltzmann"`` (r + γ Σ softmax(Q/τ) Q).
+    :param temperature: τ of the Boltzmann target.
+    :param exploration_initial_eps: ε at the start.
+    :param exploration_final_eps: ε at the end of the schedule.
+    :param exploration_fraction: fraction of the training episodes over which ε decays linearly.
+    :param prioritized_replay: proportional prioritisation by TD error (else uniform).
+    :param prioritized_alpha: prioritisation exponent α.
+    :param prioritized_beta0: initial importance-sampling exponent β (annealed to 1).
+    :param shared: one network for every robot (parameter sharing) or one per robot.
+    :param meanfield: which robots the mean action averages over.
+    :param max_grad_norm: gradient clipping norm.
+    :param seed: seed of the worlds, exploration, replay and network initialisation.
+    :param tensorboard_log: folder for TensorBoard logs (None: no logs).
+    :param verbose: 0 silent, 1 progress messages.
+    """
+
+    def __init__(
+        self,
+        config: EnvConfig,
+        n_worlds: int = 16,
+        learning_rate: float = 1e-3,
+        gamma: float = 0.99,
+        hidden_size: int = 64,
+        buffer_size: int = 2000,
+        batch_size: int = 16,
+        learning_starts: int = 32,
+        gradient_steps_per_episode: float = 1.0,
+        target_update_interval: int = 50,
+        target: str = "max",
+        temperature: float = 0.1,
+        exploration_initial_eps: float = 1.0,
+        exploration_final_eps: float = 0.05,
+        exploration_fraction: float = 0.6,
+        prioritized_replay: bool = True,
+        prioritized_alpha: float = 0.6,
+        prioritized_beta0: float = 0.4,
+        shared: bool = True,
+        meanfield: MeanFieldConfig | None = None,
+        max_grad_norm: float = 10.0,
+        seed: int = 0,
+        tensorboard_log: str | None = None,
+        verbose: int = 0,
+    ) -> None:
+        if target not in TARGETS:
+            raise ValueError(f"target must be one of {TARGETS}, got {target!r}")
+        for name, value, low in (
+            ("n_worlds", n_worlds, 1),
+            ("hidden_size", hidden_size, 1),
+            ("buffer_size", buffer_size, 1),
+            ("batch_size", batch_size, 1),
+            ("learning_starts", learning_starts, 0),
+            ("target_update_interval", target_update_interval, 1),
+            ("seed", seed, 0),
+        ):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+                raise ValueError(f"{name} must be an integer ≥ {low}, got {value!r}")
+        bounded: tuple[tuple[str, Any, float, float], ...] = (
+            ("learning_rate", learning_rate, 0.0, math.inf),
+            ("gamma", gamma, 0.0, 1.0),
+            ("temperature", temperature, 0.0, math.inf),
+            ("gradient_steps_per_episode", gradient_steps_per_episode, 0.0, math.inf),
+            ("max_grad_norm", max_grad_norm, 0.0, math.inf),
+        )
+        for name, value, lo, hi in bounded:
+            if not (isinstance(value, (int, float)) and lo < value <= hi) and not (
+                name == "gamma" and value == 0.0
+            ):
+                raise ValueError(f"{name} must be a number in ({lo}, {hi}], got {value!r}")
+        unit: tuple[tuple[str, Any], ...] = (
+            ("exploration_initial_eps", exploration_initial_eps),
+            ("exploration_final_eps", exploration_final_eps),
+            ("exploration_fraction", exploration_fraction),
+            ("prioritized_alpha", prioritized_alpha),
+            ("prioritized_beta0", prioritized_beta0),
+        )
+        for name, value in unit:
+            if not (isinstance(value, (int, float)) and 0.0 <= value <= 1.0):
+                raise ValueError(f"{name} must be a number in [0, 1], got {value!r}")
+        self.config = config
+        self.meanfield = meanfield or MeanFieldConfig()
+        self.params: dict[str, Any] = dict(
+            n_worlds=int(n_worlds),
+            learning_rate=float(learning_rate),
+            gamma=float(gamma),
+            hidden_size=int(hidden_size),
+            buffer_size=int(buffer_size),
+            batch_size=int(batch_size),
+            learning_starts=int(learning_starts),
+            gradient_steps_per_episode=float(gradient_steps_per_episode),
+            target_update_interval=int(target_update_interval),
+            target=target,
+            temperature=float(temperature),
+            exploration_initial_eps=float(exploration_initial_eps),
+            exploration_final_eps=float(exploration_final_eps),
+            exploration_fraction=float(exploration_fraction),
+            prioritized_replay=bool(prioritized_replay),
+            prioritized_alpha=float(prioritized_alpha),
+            prioritized_beta0=float(prioritized_beta0),
+            shared=bool(shared),
+            max_grad_norm=float(max_grad_norm),
+            seed=int(seed),
+        )
+        self.tensorboard_log = tensorboard_log
+        self.verbose = verbose
+        self.n_robots = config.n_robots
+        self.horizon = config.budget_moves
+        self._batch: WorldBatch | None = None
+        env_dim = WorldBatch(config, 1).obs_dim
+        self.input_dim = env_dim + N_ACTIONS
+        self.observation_space = spaces.Box(0.0, 1.0, shape=(self.input_dim,), dtype=np.float32)
+        self.action_space = spaces.Discrete(N_ACTIONS)
+        torch.manual_seed(seed)
+        self.rng = np.random.default_rng(seed)
+        self.q_net = RobotQNetworks(self.input_dim, hidden_size, self.n_robots, shared)
+        self.q_target = copy.deepcopy(self.q_net)
+        self.q_target.requires_grad_(False)
+        self.optimizer = torch.optim.Adam(self.q_net.parameters(), lr=learning_rate)
+        self.num_episodes = 0
+        self.num_timesteps = 0
+        self.best_episode: dict[str, Any] | None = None
+        self.episode_log: list[dict[str, Any]] = []
+        self._logger: Logger | None = None
+
+    # ------------------------------------------------------------------------------ acting
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: tuple[np.ndarray, np.ndarray] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
+        """Actions for a batch of robot observations (B, d), robots of a team in index order.
+
+        ``state`` is the LSTM's (h, c), each (1, B, hidden); rows with ``episode_start`` restart
+        from zeros. ``deterministic=False`` acts ε-greedily with the final ε.
+        """
+        obs = np.asarray(observation, dtype=np.float32).reshape(-1, self.input_dim)
+        b = len(obs)
+        n = 1 if self.params["shared"] else self.n_robots
+        if b % n:
+            raise ValueError(f"observation must hold whole teams of {n} robots, got {b} rows")
+        x = torch.from_numpy(obs).view(b // n, n, 1, self.input_dim)
+        torch_state = None
+        if state is not None:
+            h, c = (torch.as_tensor(s, dtype=torch.float32).clone() for s in state)
+            if episode_start is not None:
+                reset = torch.as_tensor(np.asarray(episode_start, dtype=bool))
+                h[:, reset] = 0.0
+                c[:, reset] = 0.0
+            torch_state = (h, c)
+        with torch.no_grad():
+            q, (h, c) = self.q_net(x, torch_state)
+        actions = q.reshape(b, N_ACTIONS).argmax(dim=1).numpy()
+        if not deterministic:
+            explore = self.rng.random(b) < self.params["exploration_final_eps"]
+            actions = np.where(explore, self.rng.integers(0, N_ACTIONS, size=b), actions)
+        return actions, (h.numpy(), c.numpy())
+
+    def _epsilon(self, progress: float) -> float:
+        p = self.params
+        frac = (
+            min(1.0, progress / p["exploration_fraction"]) if p["exploration_fraction"] > 0 else 1.0
+        )
+        return p["exploration_initial_eps"] + frac * (
+            p["exploration_final_eps"] - p["exploration_initial_eps"]
+        )
+
+    # ----------------------------------------------------------------------------- learning
+    def learn(
+        self,
+        total_episodes: int,
+        callback: EpisodeCallback | Sequence[EpisodeCallback] | None = None,
+        progress_bar: bool = False,
+        tb_log_name: str = "MFLSTMDQN",
+    ) -> MFLSTMDQN:
+        """Train for ``total_episodes`` team episodes (each of ``budget`` steps of every robot)."""
+        if (
+            isinstance(total_episodes, bool)
+            or not isinstance(total_episodes, (int, np.integer))
+            or total_episodes < 1
+        ):
+            raise ValueError(f"total_episodes must be an integer ≥ 1, got {total_episodes!r}")
+        callbacks = [] if callback is None else [callback] if callable(callback) else list(callback)
+        p = self.params
+        n_worlds = min(p["n_worlds"], int(total_episodes))
+        if self._batch is None or self._batch.n_worlds != n_worlds:
+            self._batch = WorldBatch(self.config, n_worlds)
+        batch = self._batch
+        replay = getattr(self, "_replay", None)
+        if replay is None:
+            replay = EpisodeReplay(
+                p["buffer_size"],
+                self.horizon,
+                self.n_robots,
+                self.input_dim,
+                p["prioritized_replay"],
+                p["prioritized_alpha"],
+            )
+            self._replay = replay
+        self._logger = configure_logger(self.verbose, self.tensorboard_log, tb_log_name, True)
+        start_episodes = self.num_episodes
+        end = start_episodes + int(total_episodes)
+        bar = tqdm(
+            total=int(total_episodes), desc="mf_lstm_dqn", unit="episode", disable=not progress_bar
+        )
+        updates_owed = 0.0
+        last_target = self.num_episodes // p["target_update_interval"]
+        start_time = time.perf_counter()
+        stop = False
+        while self.num_episodes < end and not stop:
+            progress = (self.num_episodes - start_episodes) / total_episodes
+            epsilon = self._epsilon(progress)
+            obs, actions, rewards = self._collect(batch, epsilon)
+            take = min(n_worlds, end - self.num_episodes)
+            replay.add(obs[:take], actions[:take], rewards[:take])
+            returns = rewards[:take].sum(axis=2)  # (E, n)
+            for w in range(take):
+                self.num_episodes += 1
+                self.num_timesteps += self.n_robots * self.horizon
+                team = float(returns[w].sum())
+                info = {
+                    "episode": self.num_episodes,
+                    "robot_returns": returns[w].astype(float).tolist(),
+                    "team_return": team,
+                    "epsilon": epsilon,
+                }
+                self.episode_log.append(info)
+                if self.best_episode is None or team > self.best_episode["team_return"]:
+                    self.best_episode = {
+                        "episode": self.num_episodes,
+                        "team_return": team,
+                        "objective": batch.objective(w),
+                        "start_cells": [list(c) for c in batch.start_cells(w)],
+                        "paths": [[list(c) for c in path] for path in batch.paths(w)],
+                        "actions": actions[w].T.tolist(),  # (T, n)
+                    }
+                for cb in callbacks:
+                    if cb(info) is False:
+                        stop = True
+            bar.update(take)
+            losses = []
+            if replay.size >= max(p["learning_starts"], 1):
+                updates_owed += p["gradient_steps_per_episode"] * take
+                beta = p["prioritized_beta0"] + (1.0 - p["prioritized_beta0"]) * min(1.0, progress)
+                while updates_owed >= 1.0:
+                    losses.append(self._train_step(replay, beta))
+                    updates_owed -= 1.0
+            if self.num_episodes // p["target_update_interval"] > last_target:
+                last_target = self.num_episodes // p["target_update_interval"]
+                self.q_target.load_state_dict(self.q_net.state_dict())
+            self._log(returns, epsilon, losses, start_time, start_episodes)
+        bar.close()
+        return self
+
+    def _collect(
+        self, batch: WorldBatch, epsilon: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One episode in each world: obs (E, n, T+1, d), actions (E, n, T), rewards (E, n, T)."""
+        e, n, t_max = batch.n_worlds, self.n_robots, self.horizon
+        obs_buf = np.empty((e, n, t_max + 1, self.input_dim), dtype=np.float32)
+        act_buf = np.empty((e, n, t_max), dtype=np.int64)
+        rew_buf = np.empty((e, n, t_max), dtype=np.float32)
+        seeds = self.rng.integers(0, 2**31 - 1, size=e).tolist()
+        x = np.concatenate([batch.reset(seeds), np.zeros((e, n, N_ACTIONS), np.float32)], axis=2)
+        state = None
+        mf = self.meanfield
+        for t in range(t_max):
+            obs_buf[:, :, t] = x
+            with torch.no_grad():
+                q, state = self.q_net(torch.from_numpy(x).unsqueeze(2), state)
+            actions = q[:, :, 0].argmax(dim=-1).numpy()
+            explore = self.rng.random((e, n)) < epsilon
+            actions = np.where(explore, self.rng.integers(0, N_ACTIONS, size=(e, n)), actions)
+            env_obs, rewards, _ = batch.step(actions)
+            # the mean action of the timestep just taken enters the next observation (Eq. 6)
+            meanact = mean_action_batch(actions, batch.positions, mf.include_self, mf.radius)
+            x = np.concatenate([env_obs, meanact.astype(np.float32)], axis=2)
+            act_buf[:, :, t] = actions
+            rew_buf[:, :, t] = rewards
+        obs_buf[:, :, t_max] = x
+        return obs_buf, act_buf, rew_buf
+
+    def _train_step(self, replay: EpisodeReplay, beta: float) -> float:
+        p = self.params
+        idx, weights = replay.sample(p["batch_size"], self.rng, beta)
+        obs = torch.from_numpy(replay.obs[idx])  # (B, n, T+1, d)
+        actions = torch.from_numpy(replay.actions[idx])
+        rewards = torch.from_numpy(replay.rewards[idx])
+        q, _ = self.q_net(obs)
+        q_taken = q[:, :, :-1].gather(-1, actions.unsqueeze(-1)).squeeze(-1)  # (B, n, T)
+        with torch.no_grad():
+            q_next = self.q_target(obs)[0][:, :, 1:]  # (B, n, T, 8)
+            if p["target"] == "max":
+                value = q_next.max(dim=-1).values
+            else:  # mean-field (Boltzmann) value: Σ_a softmax(Q/τ)_a Q_a
+                value = (torch.softmax(q_next / p["temperature"], dim=-1) * q_next).sum(dim=-1)
+            value[:, :, -1] = 0.0  # nothing is earned after the budget
+            target = rewards + p["gamma"] * value
+        td = target - q_taken
+        w = torch.as_tensor(weights, dtype=torch.float32).view(-1, 1, 1)
+        loss = (w * td.pow(2)).mean()
+        self.optimizer.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(self.q_net.parameters(), p["max_grad_norm"])
+        self.optimizer.step()
+        replay.update(idx, td.detach().abs().mean(dim=(1, 2)).numpy())
+        return float(loss.detach())
+
+    def _log(
+        self, returns: np.ndarray, epsilon: float, losses: list[float], start: float, first: int
+    ) -> None:
+        logger = self._logger
+        if logger is None:
+            return
+        elapsed = max(time.perf_counter() - start, 1e-9)
+        logger.record("rollout/team_return_mean", float(returns.sum(axis=1).mean()))
+        logger.record("rollout/robot_return_min", float(returns.min()))
+        logger.record("rollout/robot_return_max", float(returns.max()))
+        logger.record("rollout/exploration_rate", epsilon)
+        if losses:
+            logger.record("train/loss", float(np.mean(losses)))
+        logger.record("time/episodes", self.num_episodes)
+        logger.record(
+            "time/robot_steps_per_s",
+            (self.num_episodes - first) * self.n_robots * self.horizon / elapsed,
+        )
+        logger.dump(step=self.num_timesteps)
+
+    # ---------------------------------------------------------------------------- save/load
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the model as a zip (``.zip`` appended if missing), the SB3 way."""
+        path = Path(path)
+        if path.suffix != ".zip":
+            path = (
+                path.with_suffix(path.suffix + ".zip") if path.suffix else path.with_suffix(".zip")
+            )
+        path.parent.mkdir(parents=True, exist_ok=True)
+        data = {
+            "class": type(self).__name__,
+            "config": self.config.to_dict(),
+            "meanfield": {
+                "include_self": self.meanfield.include_self,
+                "radius": self.meanfield.radius,
+            },
+            "params": self.params,
+            "num_episodes": self.num_episodes,
+            "num_timesteps": self.num_timesteps,
+            "best_episode": self.best_episode,
+        }
+        weights = io.BytesIO()
+        torch.save(
+            {"q_net": self.q_net.state_dict(), "q_target": self.q_target.state_dict()}, weights
+        )
+        tmp = path.with_name(f".{path.name}.tmp")
+        with zipfile.ZipFile(tmp, "w") as archive:
+            archive.writestr("data.json", json.dumps(data, indent=2))
+            archive.writestr("policy.pth", weights.getvalue())
+        os.replace(tmp, path)
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike, device: str = "cpu") -> MFLSTMDQN:
+        """A model saved by ``save``."""
+        path = Path(path)
+        if not path.is_file() and path.with_suffix(".zip").is_file():
+            path = path.with_suffix(".zip")
+        if not path.is_file():
+            raise ValueError(f"model: no such file {str(path)!r}")
+        try:
+            with zipfile.ZipFile(path) as archive:
+                data = json.loads(archive.read("data.json"))
+                weights = torch.load(io.BytesIO(archive.read("policy.pth")), map_location=device)
+        except (zipfile.BadZipFile, KeyError) as err:
+            raise ValueError(f"model: {str(path)!r} is not an MF-LSTM-DQN model ({err})") from None
+        mf = data["meanfield"]
+        model = cls(
+            EnvConfig.from_dict(data["config"]),
+            meanfield=MeanFieldConfig(mf["include_self"], mf["radius"]),
+            **data["params"],
+        )
+        model.q_net.load_state_dict(weights["q_net"])
+        model.q_target.load_state_dict(weights["q_target"])
+        model.num_episodes = data["num_episodes"]
+        model.num_timesteps = data["num_timesteps"]
+        model.best_episode = data["best_episode"]
+        return model

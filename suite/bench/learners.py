@@ -1,7 +1,9 @@
-"""Training throughput of every learner, and the mean-field VecEnv's overhead over the bare env.
+"""Training throughput of every learner, the VecEnv's overhead, and MF-LSTM-DQN's scaling in robots.
 
 World: 19×19, 7 robots, budget 40% (21 moves), the paper's Fig. 4 setting. Throughput is robot-steps
 of training per second (SB3's count), on one core, for each learner's default hyperparameters.
+The scaling sweep (the paper's Fig. 3) times MF-LSTM-DQN's training episodes on 19×19 with 1, 2, 3,
+5, 7 and 10 robots at a fixed 21 moves per robot, and fits a least-squares line.
 """
 
 from __future__ import annotations
@@ -19,6 +21,8 @@ from suite.methods import METHODS
 
 WORLD = EnvConfig(height=19, width=19, n_robots=7, budget_pct=40.0)
 QUICK_WORLD = EnvConfig(height=6, width=6, n_robots=2, budget=5)
+SCALING_ROBOTS = (1, 2, 3, 5, 7, 10)
+SCALING_BUDGET = 21
 
 
 def _vecenv_overhead(config: EnvConfig, team_steps: int, n_worlds: int) -> dict[str, float]:
@@ -49,7 +53,7 @@ def _vecenv_overhead(config: EnvConfig, team_steps: int, n_worlds: int) -> dict[
 def run(quick: bool = False, out_dir: str | Path = "results/bench") -> pd.DataFrame:
     """Train each learner briefly, time it, write ``out_dir/learners.csv``; return the table."""
     config = QUICK_WORLD if quick else WORLD
-    timesteps = 1_000 if quick else 6_000
+    timesteps = 1_000 if quick else 30_000
     rows = []
     for name in sorted(n for n, cls in METHODS.items() if cls.learns):
         cls = METHODS[name]
@@ -79,7 +83,46 @@ def run(quick: bool = False, out_dir: str | Path = "results/bench") -> pd.DataFr
     table = pd.DataFrame(rows)
     for key in ("height", "width", "n_robots", "budget_moves"):
         table[key] = getattr(config, key)
+    rates = table.set_index("method")["per_s"]
+    if "recurrent_ppo" in rates:
+        table["vs_recurrent_ppo"] = table["per_s"] / rates["recurrent_ppo"]
     write_csv_atomic(table, Path(out_dir) / "learners.csv")
+    scaling = scaling_sweep(quick=quick)
+    write_csv_atomic(scaling, Path(out_dir) / "scaling.csv")
+    table.attrs["scaling"] = scaling
+    return table
+
+
+def scaling_sweep(quick: bool = False) -> pd.DataFrame:
+    """Seconds per MF-LSTM-DQN training episode against the number of robots, with a line fit."""
+    from suite.methods.mf_lstm_dqn import MFLSTMDQN
+
+    robots = (1, 2, 3) if quick else SCALING_ROBOTS
+    side, budget, warm, timed = (6, 4, 8, 8) if quick else (19, SCALING_BUDGET, 48, 96)
+    rows = []
+    for n in robots:
+        config = EnvConfig(height=side, width=side, n_robots=n, budget=budget)
+        model = MFLSTMDQN(config, seed=0, learning_starts=warm // 2)
+        model.learn(warm)  # fill the replay memory: the timed episodes all train
+        start = time.perf_counter()
+        model.learn(timed)
+        seconds = (time.perf_counter() - start) / timed
+        rows.append(
+            {
+                "n_robots": n,
+                "budget_moves": budget,
+                "episodes": timed,
+                "seconds_per_episode": seconds,
+            }
+        )
+    table = pd.DataFrame(rows)
+    slope, intercept = np.polyfit(table["n_robots"], table["seconds_per_episode"], 1)
+    fit = slope * table["n_robots"] + intercept
+    residual = np.sum((table["seconds_per_episode"] - fit) ** 2)
+    total = np.sum((table["seconds_per_episode"] - table["seconds_per_episode"].mean()) ** 2)
+    table["slope"], table["intercept"] = slope, intercept
+    table["r2"] = 1.0 - residual / total if total > 0 else 1.0
+    table["height"] = table["width"] = side
     return table
 
 
@@ -96,4 +139,18 @@ def format_table(table: pd.DataFrame) -> str:
         f"VecEnv step {over.vecenv_us:.1f} µs/robot-step vs bare env {over.bare_us:.1f} µs "
         f"(overhead {100 * over.overhead:.0f}%)"
     )
+    if "vs_recurrent_ppo" in table:
+        mf = table[table["method"] == "mf_lstm_dqn"]
+        if len(mf):
+            lines.append(f"mf_lstm_dqn / recurrent_ppo: {mf['vs_recurrent_ppo'].iloc[0]:.1f}×")
+    scaling = table.attrs.get("scaling")
+    if scaling is not None:
+        lines.append("MF-LSTM-DQN seconds per training episode vs robots (budget fixed per robot):")
+        for r in scaling.itertuples():
+            lines.append(f"  {r.n_robots:>3} robots  {r.seconds_per_episode * 1e3:8.2f} ms")
+        first = scaling.iloc[0]
+        lines.append(
+            f"  least squares: {first.slope * 1e3:.3f} ms/robot + {first.intercept * 1e3:.3f} ms, "
+            f"R² = {first.r2:.4f}"
+        )
     return "\n".join(lines)

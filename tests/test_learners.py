@@ -27,7 +27,7 @@ LEARNING = {
     "qrdqn": (LEARN_WORLD, 15_000, "rw", 2.0),  # 9.48, 7.09, 8.14
     "recurrent_ppo": (LEARN_WORLD, 30_000, "rw", 2.0),  # 7.57, 8.59, 9.49
     # the paper's learner against SSPG (10.61 over 3 episodes): 600 episodes of local observations
-    # gave 9.85, 10.30, 11.01 (0.93–1.04 × SSPG); with the paper's observations 6.68, 7.12, 7.04
+    # gave 9.85, 11.60, 10.99 (0.93–1.09 × SSPG); with the paper's observations 6.68, 7.12, 7.04
     "mf_lstm_dqn": (LEARN_WORLD.replace(obs_mode="local"), 600 * 16, "sspg", 0.8),
 }
 

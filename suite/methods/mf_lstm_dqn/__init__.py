@@ -51,7 +51,7 @@ class MFLSTMDQNMethod(SB3Learner):
         "temperature": 0.1,
         "exploration_initial_eps": 1.0,
         "exploration_final_eps": 0.05,
-        "exploration_fraction": 0.6,
+        "exploration_fraction": 0.3,
         "prioritized_replay": True,
         "prioritized_alpha": 0.6,
         "prioritized_beta0": 0.4,

@@ -100,7 +100,7 @@ class MFLSTMDQN:
         temperature: float = 0.1,
         exploration_initial_eps: float = 1.0,
         exploration_final_eps: float = 0.05,
-        exploration_fraction: float = 0.6,
+        exploration_fraction: float = 0.3,
         prioritized_replay: bool = True,
         prioritized_alpha: float = 0.6,
         prioritized_beta0: float = 0.4,

@@ -21,6 +21,7 @@ def test_bench_learners_quick_writes_table(tmp_path):
     table = bench_learners.run(quick=True, out_dir=tmp_path)
     saved = pd.read_csv(tmp_path / "learners.csv")
     learners = {n for n, c in METHODS.items() if c.learns}
-    assert set(saved.loc[saved["benchmark"] == "training_robot_steps", "method"]) == learners
+    trained = set(saved.loc[saved["benchmark"] == "training_robot_steps", "method"])
+    assert trained == learners | {"recurrent_ppo_sb3_defaults"}
     assert (saved["per_s"] > 0).all()
     assert "overhead" in bench_learners.format_table(table)

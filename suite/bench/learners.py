@@ -50,6 +50,26 @@ def _vecenv_overhead(config: EnvConfig, team_steps: int, n_worlds: int) -> dict[
     return {"bare_us": bare * 1e6, "vecenv_us": vec * 1e6, "overhead": vec / bare - 1}
 
 
+def _recurrent_ppo_sb3_defaults(config: EnvConfig, quick: bool) -> dict:
+    """RecurrentPPO with sb3-contrib's own default hyperparameters, as a reference row."""
+    from sb3_contrib import RecurrentPPO
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    venv = VecMonitor(MeanFieldVecEnv(config, n_worlds=4))
+    model = RecurrentPPO("MlpLstmPolicy", venv, seed=0, device="cpu")
+    timesteps = model.n_steps * venv.num_envs * (1 if quick else 2)
+    start = time.perf_counter()
+    model.learn(timesteps)
+    seconds = time.perf_counter() - start
+    return {
+        "benchmark": "training_robot_steps",
+        "method": "recurrent_ppo_sb3_defaults",
+        "robot_steps": model.num_timesteps,
+        "seconds": seconds,
+        "per_s": model.num_timesteps / seconds,
+    }
+
+
 def run(quick: bool = False, out_dir: str | Path = "results/bench") -> pd.DataFrame:
     """Train each learner briefly, time it, write ``out_dir/learners.csv``; return the table."""
     config = QUICK_WORLD if quick else WORLD
@@ -69,6 +89,7 @@ def run(quick: bool = False, out_dir: str | Path = "results/bench") -> pd.DataFr
                 "per_s": timesteps / seconds,
             }
         )
+    rows.append(_recurrent_ppo_sb3_defaults(config, quick))
     overhead = _vecenv_overhead(config, team_steps=40 if quick else 200, n_worlds=4)
     rows.append(
         {
@@ -142,7 +163,11 @@ def format_table(table: pd.DataFrame) -> str:
     if "vs_recurrent_ppo" in table:
         mf = table[table["method"] == "mf_lstm_dqn"]
         if len(mf):
-            lines.append(f"mf_lstm_dqn / recurrent_ppo: {mf['vs_recurrent_ppo'].iloc[0]:.1f}×")
+            rates = table.set_index("method")["per_s"]
+            lines.append(
+                f"mf_lstm_dqn / recurrent_ppo: {mf['vs_recurrent_ppo'].iloc[0]:.1f}×; / recurrent_ppo "
+                f"with sb3-contrib defaults: {rates['mf_lstm_dqn'] / rates['recurrent_ppo_sb3_defaults']:.1f}×"
+            )
     scaling = table.attrs.get("scaling")
     if scaling is not None:
         lines.append("MF-LSTM-DQN seconds per training episode vs robots (budget fixed per robot):")

@@ -27,6 +27,7 @@ from stable_baselines3.common.vec_env.base_vec_env import (
 )
 
 from suite.env import MOVES, EnvConfig, InfoSamplingEnv
+from suite.env.config import require_int
 
 N_ACTIONS = len(MOVES)
 
@@ -134,12 +135,7 @@ class MeanFieldVecEnv(VecEnv):
     def __init__(
         self, config: EnvConfig, n_worlds: int = 1, meanfield: MeanFieldConfig | None = None
     ) -> None:
-        if (
-            isinstance(n_worlds, bool)
-            or not isinstance(n_worlds, (int, np.integer))
-            or n_worlds < 1
-        ):
-            raise ValueError(f"n_worlds must be an integer ≥ 1, got {n_worlds!r}")
+        require_int("n_worlds", n_worlds, 1)
         self.config = config
         self.n_worlds = int(n_worlds)
         self.n_robots = config.n_robots

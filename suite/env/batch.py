@@ -12,7 +12,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from suite.env.config import MOVES, EnvConfig
+from suite.env.config import MOVES, EnvConfig, require_int
 from suite.env.env import InfoSamplingEnv, prior_of
 from suite.gp import mutual_information
 from suite.gp.batched import BatchedInformationState
@@ -30,12 +30,7 @@ class WorldBatch:
     """
 
     def __init__(self, config: EnvConfig, n_worlds: int, vectorised: bool | None = None) -> None:
-        if (
-            isinstance(n_worlds, bool)
-            or not isinstance(n_worlds, (int, np.integer))
-            or n_worlds < 1
-        ):
-            raise ValueError(f"n_worlds must be an integer ≥ 1, got {n_worlds!r}")
+        require_int("n_worlds", n_worlds, 1)
         self.config = config
         self.n_worlds = int(n_worlds)
         self.n_robots = config.n_robots

@@ -28,7 +28,8 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
-def _require_int(name: str, value: Any, low: int, high: int | None = None) -> None:
+def require_int(name: str, value: Any, low: int, high: int | None = None) -> None:
+    """Raise ValueError naming ``name`` unless ``value`` is an integer in [low, high]."""
     allowed = f"an integer ≥ {low}" if high is None else f"an integer in [{low}, {high}]"
     if not _is_int(value) or value < low or (high is not None and value > high):
         raise ValueError(f"{name} must be {allowed}, got {value!r}")
@@ -81,17 +82,17 @@ class EnvConfig:
     """k of the (2k+1)² patches of ``obs_mode="local"``."""
 
     def __post_init__(self) -> None:
-        _require_int("height", self.height, 1)
-        _require_int("width", self.width, 1)
+        require_int("height", self.height, 1)
+        require_int("width", self.width, 1)
         n_cells = self.height * self.width
-        _require_int("n_robots", self.n_robots, 1, n_cells)
+        require_int("n_robots", self.n_robots, 1, n_cells)
         if self.budget is not None and self.budget_pct is not None:
             raise ValueError(
                 f"give budget or budget_pct, not both (got budget={self.budget!r}, "
                 f"budget_pct={self.budget_pct!r})"
             )
         if self.budget is not None:
-            _require_int("budget", self.budget, 1)
+            require_int("budget", self.budget, 1)
         elif self.budget_pct is None:
             object.__setattr__(self, "budget_pct", 40.0)
         else:
@@ -103,8 +104,8 @@ class EnvConfig:
             raise ValueError(f"reward must be one of {REWARDS}, got {self.reward!r}")
         if self.obs_mode not in OBS_MODES:
             raise ValueError(f"obs_mode must be one of {OBS_MODES}, got {self.obs_mode!r}")
-        _require_int("patch_radius", self.patch_radius, 0)
-        _require_int("start_seed", self.start_seed, 0)
+        require_int("patch_radius", self.patch_radius, 0)
+        require_int("start_seed", self.start_seed, 0)
         object.__setattr__(self, "starts", self._checked_starts(self.starts))
         for name in ("height", "width", "n_robots", "budget", "patch_radius", "start_seed"):
             if getattr(self, name) is not None:

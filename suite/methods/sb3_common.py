@@ -20,6 +20,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecMonitor
 
 from suite.env import EnvConfig, InfoSamplingEnv
+from suite.env.config import require_int
 from suite.meanfield import (
     MeanFieldConfig,
     MeanFieldObservation,
@@ -112,12 +113,7 @@ class SB3Learner(Method):
         callback: BaseCallback | None = None,
     ) -> SB3Learner:
         """Train for ``timesteps`` robot-steps (SB3's count) and, with ``out_dir``, save there."""
-        if (
-            isinstance(timesteps, bool)
-            or not isinstance(timesteps, (int, np.integer))
-            or timesteps < 1
-        ):
-            raise ValueError(f"timesteps must be an integer ≥ 1, got {timesteps!r}")
+        require_int("timesteps", timesteps, 1)
         params = {**cls.hyperparameters, **(hyperparameters or {})}
         unknown = set(hyperparameters or {}) - set(cls.hyperparameters)
         if unknown:

@@ -10,6 +10,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from suite.env import EnvConfig, InfoSamplingEnv
+from suite.env.config import require_int
 from suite.meanfield import MeanFieldConfig
 from suite.methods.base import register
 from suite.methods.mf_lstm_dqn.algorithm import MFLSTMDQN, EpisodeCallback
@@ -126,12 +127,7 @@ class MFLSTMDQNMethod(SB3Learner):
                 f"allowed: {sorted(cls.hyperparameters)}"
             )
         if episodes is None:
-            if (
-                isinstance(timesteps, bool)
-                or not isinstance(timesteps, (int, np.integer))
-                or timesteps < 1
-            ):
-                raise ValueError(f"timesteps must be an integer ≥ 1, got {timesteps!r}")
+            require_int("timesteps", timesteps, 1)
             episodes = math.ceil(timesteps / (config.n_robots * config.budget_moves))
         params = {**cls.hyperparameters, **(hyperparameters or {})}
         tb = str(Path(out_dir) / "tensorboard") if out_dir is not None else None

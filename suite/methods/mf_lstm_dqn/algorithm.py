@@ -44,6 +44,7 @@ from stable_baselines3.common.utils import configure_logger
 from tqdm.auto import tqdm
 
 from suite.env import EnvConfig, WorldBatch
+from suite.env.config import require_int
 from suite.meanfield import N_ACTIONS, MeanFieldConfig, mean_action_batch
 from suite.methods.mf_lstm_dqn.buffer import EpisodeReplay
 from suite.methods.mf_lstm_dqn.policies import RobotQNetworks
@@ -122,8 +123,7 @@ class MFLSTMDQN:
             ("target_update_interval", target_update_interval, 1),
             ("seed", seed, 0),
         ):
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-                raise ValueError(f"{name} must be an integer ≥ {low}, got {value!r}")
+            require_int(name, value, low)
         bounded: tuple[tuple[str, Any, float, float], ...] = (
             ("learning_rate", learning_rate, 0.0, math.inf),
             ("gamma", gamma, 0.0, 1.0),
@@ -244,12 +244,7 @@ class MFLSTMDQN:
         tb_log_name: str = "MFLSTMDQN",
     ) -> MFLSTMDQN:
         """Train for ``total_episodes`` team episodes (each of ``budget`` steps of every robot)."""
-        if (
-            isinstance(total_episodes, bool)
-            or not isinstance(total_episodes, (int, np.integer))
-            or total_episodes < 1
-        ):
-            raise ValueError(f"total_episodes must be an integer ≥ 1, got {total_episodes!r}")
+        require_int("total_episodes", total_episodes, 1)
         callbacks = [] if callback is None else [callback] if callable(callback) else list(callback)
         p = self.params
         n_worlds = min(p["n_worlds"], int(total_episodes))

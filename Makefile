@@ -6,7 +6,7 @@ export OMP_NUM_THREADS ?= 1
 export OPENBLAS_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
 
-.PHONY: install test lint bench-env demo
+.PHONY: install test lint bench-env bench-learners demo
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -16,7 +16,7 @@ $(BIN)/python:
 # torch would pull a multi-GB CUDA build.
 install: $(BIN)/python
 	$(BIN)/pip install --quiet "torch==2.13.0" || $(BIN)/pip install --quiet "torch>=2.3"
-	$(BIN)/pip install --quiet -e ".[dev]"
+	$(BIN)/pip install --quiet -e ".[dev,ray]"
 
 test: install
 	$(BIN)/python -m pytest -q
@@ -29,6 +29,8 @@ lint: install
 bench-env: install
 	$(BIN)/python -m suite.bench env
 
+bench-learners: install
+	$(BIN)/python -m suite.bench learners
+
 demo: install
-	$(BIN)/python -m suite.evaluate --method sspg --robots 7 --budget-pct 40 --episodes 10 --seed 0 \
-		--out results/demo/sspg.csv --figure results/demo/sspg.png
+	$(BIN)/python -m suite.study distribution --quick --workers 2

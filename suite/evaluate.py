@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from tqdm.auto import tqdm
+from tqdm import tqdm
 
 from suite.env import EnvConfig, InfoSamplingEnv
 from suite.methods import METHODS, Method, make

@@ -41,7 +41,7 @@ import torch
 from gymnasium import spaces
 from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.utils import configure_logger
-from tqdm.auto import tqdm
+from tqdm import tqdm
 
 from suite.env import EnvConfig, WorldBatch
 from suite.env.config import require_int

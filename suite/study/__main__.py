@@ -1,0 +1,77 @@
+"""python -m suite.study NAME|all [--quick] [--seeds K] [--workers W] [--executor local|ray] ..."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from suite.executors import EXECUTORS
+from suite.study.runner import ROOT, run_study
+from suite.study.spec import STUDIES_DIR, available_studies, expand, load_spec
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m suite.study",
+        description="Run a study (a paper figure): rows.csv, meta.json, figures and an executed report. "
+        "Finished cells are kept: a killed study resumes where it stopped.",
+    )
+    parser.add_argument("name", help=f"a study, one of {available_studies()}, or 'all'")
+    parser.add_argument(
+        "--quick", action="store_true", help="the small sweep (minutes on two cores)"
+    )
+    parser.add_argument("--seeds", type=int, help="number of seeds (default: the spec's)")
+    parser.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    parser.add_argument("--executor", default="local", help=f"one of {EXECUTORS} (default local)")
+    parser.add_argument("--address", help="Ray cluster address (with --executor ray)")
+    parser.add_argument(
+        "--studies", default=str(STUDIES_DIR), help="folder of study specs (NAME.toml)"
+    )
+    parser.add_argument("--results", default=str(ROOT / "results"), help="results folder")
+    parser.add_argument("--reports", default=str(ROOT / "reports"), help="reports folder")
+    parser.add_argument("--no-report", action="store_true", help="skip building the report")
+    parser.add_argument("--no-progress", action="store_true", help="hide progress bars")
+    args = parser.parse_args(argv)
+    studies = Path(args.studies)
+    try:
+        if not studies.is_dir():
+            raise ValueError(f"studies: no such folder {args.studies!r}")
+        names = available_studies(studies) if args.name == "all" else [args.name]
+        specs = [load_spec(n, studies) for n in names]
+        for spec in specs:
+            expand(spec, args.quick, args.seeds)  # every cell's world validated before any work
+        if args.workers < 1:
+            raise ValueError(f"workers must be an integer ≥ 1, got {args.workers}")
+        if args.executor not in EXECUTORS:
+            raise ValueError(f"executor must be one of {EXECUTORS}, got {args.executor!r}")
+        if args.address and args.executor != "ray":
+            raise ValueError("address: only with --executor ray")
+        for folder in (args.results, args.reports):
+            if Path(folder).exists() and not Path(folder).is_dir():
+                raise ValueError(f"{folder!r} exists and is not a directory")
+    except ValueError as err:
+        parser.error(str(err))
+    from suite.threads import limit_threads
+
+    limit_threads()
+    for spec in specs:
+        out = run_study(
+            spec.name,
+            quick=args.quick,
+            seeds=args.seeds,
+            workers=args.workers,
+            executor=args.executor,
+            address=args.address,
+            results_dir=args.results,
+            reports_dir=None if args.no_report else args.reports,
+            progress=not args.no_progress,
+            spec=spec,
+        )
+        print(f"{spec.name}: {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,118 @@
+"""Running one cell of a study: a pure function of the cell, so any executor gives the same rows."""
+
+from __future__ import annotations
+
+import json
+import time
+from typing import Any
+
+import pandas as pd
+
+from suite.bounds import upper_bound
+from suite.env import EnvConfig
+from suite.evaluate import config_columns, evaluate
+from suite.methods import METHODS
+from suite.study.spec import cell_key
+
+
+def run_cell(cell: dict[str, Any]) -> tuple[str, pd.DataFrame, float]:
+    """(key, rows, wall seconds) of one cell; called in worker processes."""
+    from suite.threads import limit_threads
+
+    limit_threads()
+    start = time.perf_counter()
+    config = EnvConfig.from_dict(cell["world"])
+    kind = cell["kind"]
+    if kind == "evaluate":
+        rows = _evaluate_cell(cell, config)
+    elif kind == "convergence":
+        rows = _convergence_cell(cell, config)
+    elif kind == "scaling":
+        rows = _scaling_cell(cell, config)
+    else:
+        raise ValueError(f"kind must be evaluate, convergence or scaling, got {kind!r}")
+    key = cell_key(cell)
+    rows.insert(0, "cell", key)
+    rows.insert(0, "study", cell["study"])
+    return key, rows, time.perf_counter() - start
+
+
+def _evaluate_cell(cell: dict[str, Any], config: EnvConfig) -> pd.DataFrame:
+    method, seed, train = cell["method"], int(cell["seed"]), cell.get("train")
+    extra: dict[str, Any] = {"train_episodes": None, "train_timesteps": None, "train_seconds": 0.0}
+    policy: Any = method
+    if METHODS[method].learns:
+        assert train is not None
+        per_episode = config.n_robots * config.budget_moves
+        start = time.perf_counter()
+        if "episodes" in train:
+            timesteps = int(train["episodes"]) * per_episode
+            extra["train_episodes"] = int(train["episodes"])
+        else:
+            timesteps = int(train["timesteps"])
+        extra["train_timesteps"] = timesteps
+        cls: Any = METHODS[method]
+        if method == "mf_lstm_dqn":
+            policy = cls.train(config, timesteps, seed=seed, episodes=extra["train_episodes"])
+        else:
+            policy = cls.train(config, timesteps, seed=seed)
+        extra["train_seconds"] = time.perf_counter() - start
+    rows = evaluate(config, policy, int(cell["episodes"]), seed, extra=extra)
+    # the bound of each episode's own start cells (rows come episode by episode, robot by robot)
+    bounds: dict[tuple[tuple[int, int], ...], float] = {}
+    values: list[float] = []
+    for _, team in rows.groupby("episode", sort=True):
+        starts = tuple((int(r), int(c)) for r, c in (json.loads(p)[0] for p in team["path"]))
+        if starts not in bounds:
+            bounds[starts] = upper_bound(config, starts)
+        values += [bounds[starts]] * len(team)
+    rows["upper_bound"] = values
+    rows["optimality_ratio"] = rows["objective"] / rows["upper_bound"]
+    return rows
+
+
+def _convergence_cell(cell: dict[str, Any], config: EnvConfig) -> pd.DataFrame:
+    log: list[dict[str, Any]] = []
+    cls: Any = METHODS["mf_lstm_dqn"]
+    cls.train(
+        config, 1, seed=int(cell["seed"]), episodes=int(cell["train_episodes"]), callback=log.append
+    )
+    columns = config_columns(config)
+    rows = [
+        {
+            "method": "mf_lstm_dqn",
+            "seed": int(cell["seed"]),
+            "episode": info["episode"],
+            "robot": robot,
+            "robot_return": value,
+            "team_return": info["team_return"],
+            "epsilon": info["epsilon"],
+            **columns,
+        }
+        for info in log
+        for robot, value in enumerate(info["robot_returns"])
+    ]
+    return pd.DataFrame(rows)
+
+
+def _scaling_cell(cell: dict[str, Any], config: EnvConfig) -> pd.DataFrame:
+    from suite.methods.mf_lstm_dqn import MFLSTMDQN
+
+    warm, timed = int(cell["warmup_episodes"]), int(cell["timed_episodes"])
+    model = MFLSTMDQN(config, seed=int(cell["seed"]), learning_starts=max(1, warm // 2))
+    model.learn(warm)  # fill the replay memory: every timed episode trains
+    start = time.perf_counter()
+    model.learn(timed)
+    seconds = (time.perf_counter() - start) / timed
+    return pd.DataFrame(
+        [
+            {
+                "method": "mf_lstm_dqn",
+                "seed": int(cell["seed"]),
+                "timed_episodes": timed,
+                "seconds_per_episode": seconds,
+                "robot_steps_per_s": config.n_robots * config.budget_moves / seconds,
+                **config_columns(config),
+            }
+        ]
+    )

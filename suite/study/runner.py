@@ -1,0 +1,123 @@
+"""Run a study: expand, skip finished cells, run the rest, write rows, meta, figures and report."""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+import tempfile
+import time
+from importlib import metadata
+from pathlib import Path
+
+import pandas as pd
+
+from suite.evaluate import write_csv_atomic
+from suite.executors import execute
+from suite.study.cells import run_cell
+from suite.study.spec import StudySpec, cell_key, expand, load_spec
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _write_text_atomic(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    with os.fdopen(fd, "w") as handle:
+        handle.write(text)
+    os.replace(tmp, path)
+
+
+def run_study(
+    name: str,
+    quick: bool = False,
+    seeds: int | None = None,
+    workers: int = 1,
+    executor: str = "local",
+    address: str | None = None,
+    results_dir: str | os.PathLike = ROOT / "results",
+    reports_dir: str | os.PathLike | None = ROOT / "reports",
+    progress: bool = True,
+    spec: StudySpec | None = None,
+) -> Path:
+    """Run (or resume) a study; returns ``results_dir/NAME``."""
+    spec = spec or load_spec(name)
+    cells = expand(spec, quick, seeds)
+    out = Path(results_dir) / spec.name
+    store = out / "cells"
+    store.mkdir(parents=True, exist_ok=True)
+    keys = [cell_key(c) for c in cells]
+    todo = [c for c, k in zip(cells, keys) if not (store / f"{k}.json").is_file()]
+    start = time.perf_counter()
+    for key, rows, wall in execute(run_cell, todo, workers, executor, address, progress, spec.name):
+        # rows first, then the marker: a cell counts as done only when both are whole
+        write_csv_atomic(rows, store / f"{key}.csv")
+        cell = next(c for c, k in zip(cells, keys) if k == key)
+        _write_text_atomic(store / f"{key}.json", json.dumps({"cell": cell, "wall_seconds": wall}))
+    walls = {k: json.loads((store / f"{k}.json").read_text())["wall_seconds"] for k in keys}
+    frames = [pd.read_csv(store / f"{k}.csv") for k in keys]
+    rows = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+    write_csv_atomic(rows, out / "rows.csv")
+    meta = {
+        "study": spec.name,
+        "figure": spec.figure,
+        "claim": spec.claim,
+        "scale": "quick" if quick else "paper",
+        "seeds": seeds if seeds is not None else spec.scale(quick).get("seeds", 1),
+        "cells": len(cells),
+        "cells_run_now": len(todo),
+        "executor": executor,
+        "workers": workers,
+        "wall_seconds_this_run": time.perf_counter() - start,
+        "cell_wall_seconds_total": sum(walls.values()),
+        "cell_wall_seconds": walls,
+        "lengthscale_note": "with lengthscale ≥ 1.5 the MI values are set mostly by the nugget "
+        "(cond(Σ) ≈ 1/nugget); lengthscale and nugget are columns of every row",
+        "versions": _versions(),
+        "git_commit": _git_commit(),
+        "hardware": {
+            "machine": platform.machine(),
+            "processor": platform.processor(),
+            "cores": os.cpu_count(),
+            "python": platform.python_version(),
+        },
+    }
+    _write_text_atomic(out / "meta.json", json.dumps(meta, indent=2, default=str))
+    from suite.study.figures import make_figures
+
+    make_figures(spec, rows, out)
+    if reports_dir is not None:
+        from suite.report import build_report
+
+        build_report(spec, out, Path(reports_dir))
+    return out
+
+
+def _versions() -> dict[str, str]:
+    out = {}
+    for package in (
+        "mfis-suite",
+        "numpy",
+        "scipy",
+        "pandas",
+        "torch",
+        "stable-baselines3",
+        "sb3-contrib",
+        "gymnasium",
+        "pettingzoo",
+        "seaborn",
+    ):
+        try:
+            out[package] = metadata.version(package)
+        except metadata.PackageNotFoundError:
+            out[package] = "not installed"
+    return out
+
+
+def _git_commit() -> str:
+    try:
+        return subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True, check=True
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"

@@ -1,0 +1,208 @@
+"""Studies: specs, outputs, resume after a kill, and the same rows on either executor."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+
+from suite.study import available_studies, expand, load_spec, run_study
+from suite.study.__main__ import main as study_main
+
+TINY = """
+kind = "evaluate"
+figure = "test"
+claim = "SSPG beats RW."
+
+[world]
+height = 6
+width = 6
+n_robots = 2
+budget = 4
+starts = "random"
+
+[paper]
+seeds = 2
+episodes = 2
+methods = ["rw", "sspg"]
+
+[quick]
+seeds = 2
+episodes = 2
+methods = ["rw", "sspg"]
+"""
+
+SLOW = (
+    TINY.replace("episodes = 2", "episodes = 60")
+    .replace("height = 6", "height = 12")
+    .replace("width = 6", "width = 12")
+    .replace("budget = 4", "budget = 10")
+    .replace("seeds = 2", "seeds = 4")
+)
+
+WALL = ["episode_seconds", "train_seconds"]
+
+
+@pytest.fixture
+def studies(tmp_path):
+    folder = tmp_path / "studies"
+    folder.mkdir()
+    (folder / "tiny.toml").write_text(TINY)
+    (folder / "slow.toml").write_text(SLOW)
+    return folder
+
+
+def test_every_shipped_study_expands_at_both_scales():
+    names = available_studies()
+    assert {
+        "uncertainty",
+        "scaling",
+        "convergence",
+        "comparison",
+        "distribution",
+        "regression",
+    } <= set(names)
+    for name in names:
+        spec = load_spec(name)
+        assert expand(spec, quick=True) and expand(spec, quick=False)
+        assert len(expand(spec, quick=True)) <= len(expand(spec, quick=False))
+
+
+def test_bad_study_inputs_fail_before_work(tmp_path, capsys):
+    results = tmp_path / "results"
+    for args, message in [
+        (["nope"], "study must be one of"),
+        (["regression", "--workers", "0"], "workers must be an integer ≥ 1"),
+        (["regression", "--executor", "dask"], "executor must be one of"),
+        (["regression", "--address", "x:1"], "address: only with --executor ray"),
+        (["regression", "--seeds", "0"], "seeds must be an integer ≥ 1"),
+        (["regression", "--studies", str(tmp_path / "none")], "studies: no such folder"),
+    ]:
+        with pytest.raises(SystemExit) as info:
+            study_main(args + ["--results", str(results), "--no-progress"])
+        assert info.value.code == 2
+        assert message in capsys.readouterr().err
+    assert not results.exists()
+
+
+def test_bad_spec_names_the_key(tmp_path):
+    (tmp_path / "bad.toml").write_text(
+        TINY.replace('methods = ["rw", "sspg"]', 'methods = ["rw", "magic"]', 1)
+    )
+    with pytest.raises(ValueError, match=r"bad.toml: \[paper\] method must be one of"):
+        load_spec("bad", tmp_path)
+    (tmp_path / "bad2.toml").write_text(TINY.replace("seeds = 2", "seedz = 2", 1))
+    with pytest.raises(ValueError, match=r"unknown keys \['seedz'\]"):
+        load_spec("bad2", tmp_path)
+    (tmp_path / "bad3.toml").write_text(TINY.replace("n_robots = 2", "n_robots = 99"))
+    with pytest.raises(ValueError, match=r"n_robots must be an integer in \[1, 36\]"):
+        load_spec("bad3", tmp_path)
+
+
+def test_outputs_and_resume(studies, tmp_path):
+    spec = load_spec("tiny", studies)
+    results, reports = tmp_path / "results", tmp_path / "reports"
+    out = run_study(
+        "tiny", quick=True, results_dir=results, reports_dir=reports, progress=False, spec=spec
+    )
+    rows = pd.read_csv(out / "rows.csv")
+    assert len(rows) == 2 * 2 * 2 * 2  # methods × seeds × episodes × robots
+    assert {"upper_bound", "optimality_ratio", "cell", "lengthscale", "nugget"} <= set(rows.columns)
+    assert (rows["objective"] <= rows["upper_bound"] + 1e-9).all()
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["cells"] == 4 and meta["cells_run_now"] == 4 and meta["versions"]["numpy"]
+    assert (out / "objective.png").stat().st_size > 5000
+    nb = json.loads((reports / "tiny.ipynb").read_text())
+    outputs = [o for c in nb["cells"] if c["cell_type"] == "code" for o in c["outputs"]]
+    assert outputs and not [o for o in outputs if o["output_type"] == "error"]
+    assert (reports / "tiny.html").stat().st_size > 10_000
+    # resume: a finished cell is never run twice
+    cells = sorted((out / "cells").glob("*.json"))
+    stamps = {p: p.stat().st_mtime_ns for p in cells}
+    cells[0].unlink()
+    again = run_study(
+        "tiny", quick=True, results_dir=results, reports_dir=None, progress=False, spec=spec
+    )
+    meta = json.loads((again / "meta.json").read_text())
+    assert meta["cells_run_now"] == 1
+    assert all(p.stat().st_mtime_ns == stamps[p] for p in cells[1:])
+    rerun = pd.read_csv(again / "rows.csv")
+    cols = [c for c in rows.columns if c not in WALL]
+    assert rerun[cols].equals(rows[cols])
+
+
+def test_killed_study_resumes_without_duplicates(studies, tmp_path):
+    results = tmp_path / "results"
+    cmd = [
+        sys.executable,
+        "-m",
+        "suite.study",
+        "slow",
+        "--studies",
+        str(studies),
+        "--results",
+        str(results),
+        "--no-report",
+        "--no-progress",
+    ]
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
+    store = results / "slow" / "cells"
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list(store.glob("*.json"))) < 2:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    done = sorted(store.glob("*.json"))
+    assert 2 <= len(done) < 8, "kill it part-way"
+    assert not (results / "slow" / "rows.csv").exists()
+    for marker in done:  # every marked cell has its whole rows file
+        assert len(pd.read_csv(marker.with_suffix(".csv"))) == 60 * 2
+    stamps = {p: p.stat().st_mtime_ns for p in done}
+    subprocess.run(cmd, check=True, capture_output=True)
+    rows = pd.read_csv(results / "slow" / "rows.csv")
+    assert len(rows) == 2 * 4 * 60 * 2
+    assert not rows.duplicated(subset=["cell", "episode", "robot"]).any()
+    assert all(p.stat().st_mtime_ns == stamps[p] for p in done)
+    assert json.loads((results / "slow" / "meta.json").read_text())["cells_run_now"] == 8 - len(
+        done
+    )
+
+
+def test_local_pool_and_ray_give_identical_rows(studies, tmp_path):
+    pytest.importorskip("ray")
+    spec = load_spec("tiny", studies)
+    frames = []
+    for executor, workers in (("local", 1), ("local", 2), ("ray", 2)):
+        out = run_study(
+            "tiny",
+            quick=True,
+            workers=workers,
+            executor=executor,
+            results_dir=tmp_path / f"{executor}{workers}",
+            reports_dir=None,
+            progress=False,
+            spec=spec,
+        )
+        frames.append(pd.read_csv(out / "rows.csv"))
+    cols = [c for c in frames[0].columns if c not in WALL]
+    assert frames[0][cols].equals(frames[1][cols])
+    assert frames[0][cols].equals(frames[2][cols])
+
+
+def test_regression_study_quick_runs_end_to_end(tmp_path):
+    out = run_study(
+        "regression",
+        quick=True,
+        results_dir=tmp_path / "r",
+        reports_dir=tmp_path / "rep",
+        progress=False,
+    )
+    rows = pd.read_csv(out / "rows.csv")
+    assert set(rows["method"]) == {"rw", "lawnmower", "sspg", "mf_lstm_dqn"}
+    assert (tmp_path / "rep" / "regression.html").is_file()

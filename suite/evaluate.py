@@ -11,9 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
-import tempfile
 import time
 from collections.abc import Sequence
 from dataclasses import fields
@@ -25,6 +23,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from suite.env import EnvConfig, InfoSamplingEnv
+from suite.io import write_csv_atomic
 from suite.methods import METHODS, Method, make
 from suite.stats import bootstrap_ci
 
@@ -157,20 +156,6 @@ def format_summary(summary: pd.DataFrame) -> str:
             f"{r.robot_min:.3f}–{r.robot_max:.3f}"
         )
     return "\n".join(lines)
-
-
-def write_csv_atomic(frame: pd.DataFrame, path: str | os.PathLike) -> None:
-    """Write a CSV so that a reader never sees a half-written file."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", newline="") as handle:
-            frame.to_csv(handle, index=False)
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
 
 
 # ---------------------------------------------------------------------------------- command line

@@ -4,14 +4,13 @@ paper's claim tested by the numbers), with its HTML beside it."""
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import nbformat
 from nbclient import NotebookClient
 from nbconvert import HTMLExporter
 
+from suite.io import write_text_atomic
 from suite.study.spec import StudySpec
 
 
@@ -68,9 +67,6 @@ def build_report(
     ).execute()
     html, _ = HTMLExporter().from_notebook_node(nb)
     ipynb_path, html_path = reports / f"{spec.name}.ipynb", reports / f"{spec.name}.html"
-    for path, text in ((ipynb_path, nbformat.writes(nb)), (html_path, html)):
-        fd, tmp = tempfile.mkstemp(dir=reports, prefix=f".{path.name}.", suffix=".tmp")
-        with os.fdopen(fd, "w") as handle:
-            handle.write(text)
-        os.replace(tmp, path)
+    write_text_atomic(ipynb_path, nbformat.writes(nb))
+    write_text_atomic(html_path, html)
     return ipynb_path, html_path

@@ -87,6 +87,8 @@ def test_cli_writes_rows_and_prints_summary(tmp_path, capsys):
     assert code == 0
     rows = pd.read_csv(out)
     assert len(rows) == 6 and set(rows["method"]) == {"rw"}
+    assert out.stat().st_mode & 0o044  # readable by others, like any file the user writes
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []  # no temporaries
     printed = capsys.readouterr().out
     assert "objective [95% CI]" in printed and "rw" in printed
     assert fig.stat().st_size > 10_000

@@ -17,8 +17,9 @@ import numpy as np
 import pandas as pd
 
 from suite.env import EnvConfig, InfoSamplingEnv
-from suite.evaluate import method_rng, write_csv_atomic
+from suite.evaluate import method_rng
 from suite.gp import reference
+from suite.io import write_csv_atomic
 from suite.methods import make
 
 

@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from suite.env import EnvConfig, InfoSamplingEnv
-from suite.evaluate import write_csv_atomic
+from suite.io import write_csv_atomic
 from suite.meanfield import MeanFieldVecEnv
 from suite.methods import METHODS
 

@@ -21,6 +21,7 @@ from stable_baselines3.common.vec_env import VecMonitor
 
 from suite.env import EnvConfig, InfoSamplingEnv
 from suite.env.config import require_int
+from suite.io import write_text_atomic
 from suite.meanfield import (
     MeanFieldConfig,
     MeanFieldObservation,
@@ -183,10 +184,7 @@ def _jsonable(params: dict[str, Any]) -> dict[str, Any]:
 
 
 def _write_json_atomic(path: Path, data: dict[str, Any]) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w") as handle:
-        json.dump(data, handle, indent=2, default=repr)
-    os.replace(tmp, path)
+    write_text_atomic(path, json.dumps(data, indent=2, default=repr))
 
 
 EpisodeCallback = Callable[[dict[str, Any]], None]

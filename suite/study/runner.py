@@ -6,26 +6,18 @@ import json
 import os
 import platform
 import subprocess
-import tempfile
 import time
 from importlib import metadata
 from pathlib import Path
 
 import pandas as pd
 
-from suite.evaluate import write_csv_atomic
 from suite.executors import execute
+from suite.io import write_csv_atomic, write_text_atomic
 from suite.study.cells import run_cell
 from suite.study.spec import StudySpec, cell_key, expand, load_spec
 
 ROOT = Path(__file__).resolve().parents[2]
-
-
-def _write_text_atomic(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w") as handle:
-        handle.write(text)
-    os.replace(tmp, path)
 
 
 def run_study(
@@ -53,7 +45,7 @@ def run_study(
         # rows first, then the marker: a cell counts as done only when both are whole
         write_csv_atomic(rows, store / f"{key}.csv")
         cell = next(c for c, k in zip(cells, keys) if k == key)
-        _write_text_atomic(store / f"{key}.json", json.dumps({"cell": cell, "wall_seconds": wall}))
+        write_text_atomic(store / f"{key}.json", json.dumps({"cell": cell, "wall_seconds": wall}))
     walls = {k: json.loads((store / f"{k}.json").read_text())["wall_seconds"] for k in keys}
     frames = [pd.read_csv(store / f"{k}.csv") for k in keys]
     rows = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
@@ -82,7 +74,7 @@ def run_study(
             "python": platform.python_version(),
         },
     }
-    _write_text_atomic(out / "meta.json", json.dumps(meta, indent=2, default=str))
+    write_text_atomic(out / "meta.json", json.dumps(meta, indent=2, default=str))
     from suite.study.figures import make_figures
 
     make_figures(spec, rows, out)

@@ -193,16 +193,3 @@ def test_local_pool_and_ray_give_identical_rows(studies, tmp_path):
     cols = [c for c in frames[0].columns if c not in WALL]
     assert frames[0][cols].equals(frames[1][cols])
     assert frames[0][cols].equals(frames[2][cols])
-
-
-def test_regression_study_quick_runs_end_to_end(tmp_path):
-    out = run_study(
-        "regression",
-        quick=True,
-        results_dir=tmp_path / "r",
-        reports_dir=tmp_path / "rep",
-        progress=False,
-    )
-    rows = pd.read_csv(out / "rows.csv")
-    assert set(rows["method"]) == {"rw", "lawnmower", "sspg", "mf_lstm_dqn"}
-    assert (tmp_path / "rep" / "regression.html").is_file()

@@ -32,6 +32,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--results", default=str(ROOT / "results"), help="results folder")
     parser.add_argument("--reports", default=str(ROOT / "reports"), help="reports folder")
     parser.add_argument("--no-report", action="store_true", help="skip building the report")
+    parser.add_argument(
+        "--update-baseline",
+        action="store_true",
+        help="regression only: write results/regression/baseline.json from this run (prints the diff)",
+    )
     parser.add_argument("--no-progress", action="store_true", help="hide progress bars")
     args = parser.parse_args(argv)
     studies = Path(args.studies)
@@ -46,6 +51,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise ValueError(f"workers must be an integer ≥ 1, got {args.workers}")
         if args.executor not in EXECUTORS:
             raise ValueError(f"executor must be one of {EXECUTORS}, got {args.executor!r}")
+        if args.update_baseline and names != ["regression"]:
+            raise ValueError("update-baseline: only with the regression study")
         if args.address and args.executor != "ray":
             raise ValueError("address: only with --executor ray")
         for folder in (args.results, args.reports):
@@ -70,6 +77,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             spec=spec,
         )
         print(f"{spec.name}: {out}")
+        if args.update_baseline:
+            import pandas as pd
+
+            from suite.study.baseline import update_baseline
+
+            for line in update_baseline(pd.read_csv(out / "rows.csv")):
+                print(f"baseline: {line}")
     return 0
 
 

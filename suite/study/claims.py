@@ -20,7 +20,7 @@ def check_claim(study: str, rows: pd.DataFrame) -> tuple[str, pd.DataFrame]:
         "convergence": _convergence,
         "comparison": _comparison,
         "distribution": _distribution,
-    }.get(study, _objectives)
+    }.get(study.split("_")[0], _objectives)
     return checker(rows)
 
 

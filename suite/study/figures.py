@@ -30,7 +30,7 @@ def make_figures(spec: StudySpec, rows: pd.DataFrame, out: Path) -> list[Path]:
         "convergence": _convergence,
         "comparison": _comparison,
         "distribution": _distribution,
-    }.get(spec.name, _objective_bars)
+    }.get(spec.name.split("_")[0], _objective_bars)  # comparison_medium draws as comparison
     paths = drawer(rows, out)
     plt.close("all")
     return paths

@@ -102,13 +102,16 @@ class MeanFieldObservation:
         """The team's actions of the timestep just taken."""
         self.previous = np.asarray(actions, dtype=np.intp).copy()
 
-    def __call__(self, env: InfoSamplingEnv, observations: dict[str, np.ndarray]) -> np.ndarray:
-        """(n, obs_dim + 8) float32 batch, robots in index order."""
+    def __call__(
+        self, env: InfoSamplingEnv, observations: dict[str, np.ndarray] | np.ndarray
+    ) -> np.ndarray:
+        """(n, obs_dim + 8) float32 batch, robots in index order, from the env's dict or array."""
         mf = mean_action(
             self.previous, env.positions, self.meanfield.include_self, self.meanfield.radius
         )
-        own = np.stack([observations[a] for a in env.possible_agents])
-        return np.concatenate([own, mf], axis=1).astype(np.float32)
+        if isinstance(observations, dict):
+            observations = np.stack([observations[a] for a in env.possible_agents])
+        return np.concatenate([observations, mf], axis=1).astype(np.float32)
 
 
 def observation_space(config: EnvConfig) -> spaces.Box:
@@ -142,7 +145,7 @@ class MeanFieldVecEnv(VecEnv):
         self.meanfield = meanfield or MeanFieldConfig()
         self.worlds = [InfoSamplingEnv(config) for _ in range(self.n_worlds)]
         self._mf = [MeanFieldObservation(self.meanfield) for _ in self.worlds]
-        self._obs: list[dict[str, np.ndarray]] = [{} for _ in self.worlds]
+        self._obs: list[np.ndarray] = [np.empty(0) for _ in self.worlds]
         self._actions: np.ndarray | None = None
         super().__init__(
             self.n_worlds * self.n_robots,
@@ -159,11 +162,13 @@ class MeanFieldVecEnv(VecEnv):
         return self._batch()
 
     def _reset_world(self, w: int, seed: int | None) -> None:
-        obs, infos = self.worlds[w].reset(seed=seed)
-        self._obs[w] = obs
+        self._obs[w] = self.worlds[w].reset_team(seed)
         self._mf[w].reset()
-        for i, agent in enumerate(self.worlds[w].possible_agents):
-            self.reset_infos[w * self.n_robots + i] = dict(infos[agent])
+        for i, info in enumerate(self._cell_infos(w)):
+            self.reset_infos[w * self.n_robots + i] = info
+
+    def _cell_infos(self, w: int) -> list[dict[str, Any]]:
+        return [{"cell": (int(r), int(c))} for r, c in self.worlds[w].positions]
 
     def _batch(self) -> np.ndarray:
         return np.concatenate(
@@ -176,7 +181,12 @@ class MeanFieldVecEnv(VecEnv):
             raise ValueError(
                 f"actions must hold one action per sub-env ({self.num_envs}), got shape {actions.shape}"
             )
-        self._actions = actions
+        if actions.dtype.kind not in "iu" or actions.min() < 0 or actions.max() >= N_ACTIONS:
+            raise ValueError(
+                f"actions must be integers in [0, {N_ACTIONS - 1}] (N, NE, E, SE, S, SW, W, NW), "
+                f"got {actions.tolist()}"
+            )
+        self._actions = actions.astype(np.int64)
 
     def step_wait(self) -> VecEnvStepReturn:
         if self._actions is None:
@@ -190,16 +200,12 @@ class MeanFieldVecEnv(VecEnv):
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         for w, world in enumerate(self.worlds):
             team = self._actions[w * n : (w + 1) * n]
-            obs, rew, _, trunc, info = world.step(dict(zip(world.possible_agents, team.tolist())))
+            self._obs[w], rewards[w * n : (w + 1) * n], done = world.step_team(team)
             self._mf[w].record(team)
-            self._obs[w] = obs
-            block = self._mf[w](world, obs)
-            done = bool(trunc["robot_0"])
-            for i, agent in enumerate(world.possible_agents):
-                j = w * n + i
-                rewards[j] = rew[agent]
-                infos[j] = dict(info[agent])
-                infos[j]["TimeLimit.truncated"] = done
+            block = self._mf[w](world, self._obs[w])
+            for i, info in enumerate(self._cell_infos(w)):
+                info["TimeLimit.truncated"] = done
+                infos[w * n + i] = info
             if done:
                 team_return = float(world.returns.sum())
                 for i in range(n):

@@ -153,3 +153,7 @@ def test_vecnormalize_and_attribute_access():
         inner.get_attr("budget", indices=[6])
     with pytest.raises(ValueError, match="one action per sub-env"):
         inner.step(np.zeros(5, dtype=int))
+    with pytest.raises(ValueError, match=r"actions must be integers in \[0, 7\]"):
+        inner.step(np.full(6, 8))
+    with pytest.raises(ValueError, match=r"actions must be integers in \[0, 7\]"):
+        inner.step(np.full(6, -1))

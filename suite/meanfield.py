@@ -124,9 +124,10 @@ class MeanFieldVecEnv(VecEnv):
     """n_worlds worlds × n_robots robots as one SB3 VecEnv sharing one policy.
 
     Sub-env ``w * n_robots + i`` is robot i of world w; its observation is the world's observation of
-    robot i followed by its mean action. All robots of a world end together at the budget
-    (``TimeLimit.truncated = True``, ``terminal_observation`` set) and the world resets in the same
-    step, as SB3's DummyVecEnv does. ``seed(s)`` seeds world w with ``s + w * n_robots`` at the next
+    robot i followed by its mean action. All robots of a world end together at the budget: a
+    termination (``done``, ``TimeLimit.truncated = False``, so no learner bootstraps from the
+    ``terminal_observation``, a state no robot acts in), and the world resets in the same step, as
+    SB3's DummyVecEnv does. ``seed(s)`` seeds world w with ``s + w * n_robots`` at the next
     ``reset()``. Attributes and methods (``get_attr``, ``env_method``) are those of the world an index
     belongs to; ``env_method`` calls each world once.
 
@@ -204,7 +205,7 @@ class MeanFieldVecEnv(VecEnv):
             self._mf[w].record(team)
             block = self._mf[w](world, self._obs[w])
             for i, info in enumerate(self._cell_infos(w)):
-                info["TimeLimit.truncated"] = done
+                info["TimeLimit.truncated"] = False  # termination
                 infos[w * n + i] = info
             if done:
                 team_return = float(world.returns.sum())

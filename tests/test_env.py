@@ -53,14 +53,15 @@ def test_budget_from_percentage():
     assert EnvConfig(height=19, width=19, n_robots=7, budget=5).budget_moves == 5
 
 
-def test_truncation_at_budget_end():
+def test_budget_end_is_a_termination():
     env = InfoSamplingEnv(SMALL)
     env.reset(seed=0)
     for t in range(SMALL.budget):
         assert env.agents == env.possible_agents
         _, _, terms, truncs, _ = env.step({a: 2 for a in env.agents})
-        assert not any(terms.values())
-        assert all(truncs.values()) == (t == SMALL.budget - 1)
+        assert not any(truncs.values())
+        assert all(terms.values()) == (t == SMALL.budget - 1)
+        assert any(terms.values()) == (t == SMALL.budget - 1)
     assert env.agents == []
     with pytest.raises(ValueError, match="episode is over"):
         env.step({a: 0 for a in env.possible_agents})

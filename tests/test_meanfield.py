@@ -67,16 +67,70 @@ def test_mean_action_slice_after_every_step(meanfield):
                 np.testing.assert_array_equal(obs[block, 3:], 0.0)
 
 
-def test_truncation_and_terminal_observation_at_budget_end():
+def test_budget_end_is_a_termination_with_terminal_observation():
     venv = MeanFieldVecEnv(CFG, n_worlds=2)
     venv.reset()
     for t in range(CFG.budget):
         obs, rewards, dones, infos = venv.step(np.full(6, 4))
         assert dones.all() == (t == CFG.budget - 1)
-        assert all(info["TimeLimit.truncated"] == (t == CFG.budget - 1) for info in infos)
+        assert not any(info["TimeLimit.truncated"] for info in infos)
     assert all("terminal_observation" in info for info in infos)
     assert all("team_return" in info for info in infos)
     np.testing.assert_allclose(obs[:, 2], 1.0)  # fresh episode: full budget left
+
+
+class _Recording(MeanFieldVecEnv):
+    """Records the rewards the learner was handed, step by step."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.seen = []
+
+    def step_wait(self):
+        out = super().step_wait()
+        self.seen.append(out[1].copy())
+        return out
+
+
+@pytest.mark.parametrize("algo", ["ppo", "recurrent_ppo"])
+def test_on_policy_learners_do_not_bootstrap_at_the_budget(algo):
+    """SB3 adds γ·V(terminal observation) to the last reward of a truncated episode; a
+    termination must leave every reward of the rollout exactly as the world gave it."""
+    from sb3_contrib import RecurrentPPO
+    from stable_baselines3 import PPO
+
+    cls, policy = (PPO, "MlpPolicy") if algo == "ppo" else (RecurrentPPO, "MlpLstmPolicy")
+    venv = _Recording(CFG, n_worlds=2)
+    venv.seed(0)
+    n_steps = 3 * CFG.budget  # three whole episodes per sub-env
+    model = cls(policy, venv, n_steps=n_steps, batch_size=n_steps, n_epochs=1, seed=0, device="cpu")
+    model.learn(total_timesteps=n_steps * venv.num_envs)
+    seen = np.stack(venv.seen[:n_steps])
+    assert np.abs(seen).max() > 0.1  # the rewards are real, so a bootstrap term would show
+    np.testing.assert_array_equal(model.rollout_buffer.rewards, seen)
+    starts = model.rollout_buffer.episode_starts
+    assert starts[CFG.budget :: CFG.budget].all() and starts[1 : CFG.budget].sum() == 0
+
+
+@pytest.mark.parametrize("algo", ["dqn", "qrdqn"])
+def test_off_policy_learners_store_the_budget_end_as_done(algo):
+    """With handle_timeout_termination (SB3's default) a truncation is stored as timeout=1 and
+    bootstrapped; a termination is stored as done=1, timeout=0: the target is r alone."""
+    from sb3_contrib import QRDQN
+    from stable_baselines3 import DQN
+
+    cls = DQN if algo == "dqn" else QRDQN
+    venv = MeanFieldVecEnv(CFG, n_worlds=1)
+    venv.seed(0)
+    steps = 2 * CFG.budget
+    model = cls("MlpPolicy", venv, learning_starts=10_000, seed=0, device="cpu")
+    model.learn(total_timesteps=steps * venv.num_envs)
+    buffer = model.replay_buffer
+    dones = buffer.dones[: buffer.pos if not buffer.full else None]
+    want = np.zeros_like(dones)
+    want[CFG.budget - 1 :: CFG.budget] = 1.0
+    np.testing.assert_array_equal(dones, want)
+    assert not buffer.timeouts.any()
 
 
 def test_seed_is_consumed_by_the_next_reset_and_reproduces():

@@ -2,7 +2,8 @@
 
 The world of DESIGN.md §1–3. Within a timestep robots move in index order and each reward is
 computed after the robots before it have moved; a visited cell (by anyone) earns 0; a move off the
-grid leaves the robot in place, earns 0 and still spends budget; the episode ends by truncation.
+grid leaves the robot in place, earns 0 and still spends budget; the episode ends when the budget
+is spent, a termination (the budget left is in every observation, so the last state is terminal).
 """
 
 from __future__ import annotations
@@ -138,8 +139,8 @@ class InfoSamplingEnv(ParallelEnv):
         out = (
             {a: obs[i] for i, a in enumerate(agents)},
             {a: float(rewards[i]) for i, a in enumerate(agents)},
+            {a: done for a in agents},  # the budget's end is a termination (DESIGN §1)
             {a: False for a in agents},
-            {a: done for a in agents},
             self._infos(),
         )
         if done:

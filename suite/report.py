@@ -13,39 +13,70 @@ from nbconvert import HTMLExporter
 from suite.io import write_text_atomic
 from suite.study.spec import StudySpec
 
+INPUT_NOTE = (
+    "**Which input each learner had.** A learner labelled *(paper input)* saw what the paper's "
+    "method sees: its own cell (row, col scaled to [0, 1]), the fraction of budget left and the "
+    "mean action of the other robots at the previous timestep (Eq. 6); it has no access to the "
+    "Gaussian process at decision time, the paper's point. A learner labelled *(with uncertainty "
+    "patches)* also saw 5×5 patches of the posterior standard deviation and of the visited cells "
+    "around it: our extension, which hands it the GP's state. Claims about the paper's method are "
+    "judged on the paper-input learner first. Heuristics (RW, SSPG, lawnmower) read no "
+    "observation; SSPG reads the GP itself."
+)
+
 
 def _notebook(spec: StudySpec, results: Path) -> nbformat.NotebookNode:
     md, code = nbformat.v4.new_markdown_cell, nbformat.v4.new_code_cell
     meta = json.loads((results / "meta.json").read_text())
+    warnings = "".join(f"\n\n> **Warning:** {w}" for w in meta.get("warnings", []))
     cells = [
         md(
             f"# Study `{spec.name}`{f' — the paper’s {spec.figure}' if spec.figure else ''}\n\n"
             f"**Claim tested:** {spec.claim}\n\n"
             f"Made by `python -m suite.study {spec.name}{' --quick' if meta['scale'] == 'quick' else ''}` "
-            f"({meta['scale']} scale, {meta['cells']} cells, executor `{meta['executor']}`). "
-            "Objectives are in nats: F(V_T) − F(V_0), recomputed from the visited set."
+            f"({meta['scale']} scale, {meta['cells']} cells, {meta['seeds']} seeds, executor "
+            f"`{meta['executor']}`). Objectives are in nats: F(V_T) − F(V_0), recomputed from the "
+            "visited set. Across seeds: the mean over seeds of each seed's mean, with a 95% Hall "
+            "t-interval (skewness-corrected Student t; its coverage is checked by simulation in "
+            f"`tests/test_stats.py`).{warnings}\n\n{INPUT_NOTE}"
         ),
         code(
-            "import json\nfrom pathlib import Path\n\nimport pandas as pd\nfrom IPython.display import Image, Markdown, display\n\n"
-            "from suite.study.claims import check_claim\n\n"
-            f"results = Path({str(results.resolve())!r})\n"
+            "import json\nfrom pathlib import Path\n\nimport pandas as pd\n"
+            "from IPython.display import Image, Markdown, display\n\n"
+            "from suite.study.claims import claims_table\n\n"
+            "results = Path.cwd()  # the notebook runs in its study's results folder\n"
             "rows = pd.read_csv(results / 'rows.csv')\nmeta = json.loads((results / 'meta.json').read_text())\n"
+            "claims = json.loads((results / 'claims.json').read_text())\n"
             "print(f\"{len(rows)} rows, {meta['cells']} cells, {meta['cell_wall_seconds_total']:.0f} s of cell time\")"
         ),
         md("## The figure"),
         code("for png in sorted(results.glob('*.png')):\n    display(Image(filename=str(png)))"),
-        md("## The claim, tested"),
+        md(
+            "## The claims, tested\n\nEach record of `claims.json`: *confirmed* when the "
+            "statistic's interval lies on the claimed side of the threshold, *refuted* when it lies "
+            "wholly on the other side, *inconclusive* when it straddles it."
+        ),
         code(
-            f"verdict, table = check_claim({spec.name!r}, rows)\ndisplay(Markdown(verdict))\ntable"
+            "counts = pd.Series([c['verdict'] for c in claims]).value_counts().to_dict()\n"
+            'display(Markdown(f"{len(claims)} claim records: {counts}"))\n'
+            "with pd.option_context('display.max_colwidth', None, 'display.max_rows', 500):\n"
+            "    display(claims_table(claims))"
+        ),
+        md("The numbers behind each verdict (`detail`):"),
+        code(
+            "for c in claims:\n"
+            "    print(f\"[{c['verdict']}] {c['claim']}\\n    {c['statistic']} = {c['value']:.4g} \"\n"
+            "          f\"(threshold {c['threshold']:.4g})\\n    {c['detail']}\\n\")"
         ),
         md("## The configuration"),
         code(
-            "config_columns = ['height', 'width', 'n_robots', 'budget', 'budget_pct', 'budget_moves', 'lengthscale',\n"
-            "                  'variance', 'nugget', 'reward', 'starts', 'start_seed', 'obs_mode', 'patch_radius']\n"
+            "config_columns = ['method', 'obs_mode', 'height', 'width', 'n_robots', 'budget', 'budget_pct',\n"
+            "                  'budget_moves', 'lengthscale', 'variance', 'nugget', 'reward', 'starts',\n"
+            "                  'start_seed', 'patch_radius']\n"
             "rows[[c for c in config_columns if c in rows]].drop_duplicates().reset_index(drop=True)"
         ),
         code(
-            "{k: meta[k] for k in ('scale', 'seeds', 'versions', 'git_commit', 'hardware', 'lengthscale_note')}"
+            "{k: meta[k] for k in ('scale', 'seeds', 'warnings', 'inputs', 'versions', 'git_commit', 'hardware', 'lengthscale_note')}"
         ),
     ]
     return nbformat.v4.new_notebook(

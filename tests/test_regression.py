@@ -5,22 +5,29 @@ Refresh the baseline (and read the diff it prints) with
 
 * Heuristics (RW, lawnmower, SSPG) are deterministic functions of the world, the rewards and the
   seeding: their team objective must match the baseline to 1e-9 nats in every seed × episode.
-* Learners: each of the 3 seeds is deterministic on one machine, but a change anywhere in the
-  training path (a new default, a library update, another BLAS) reshuffles the randomness. The
-  baseline records the per-seed objectives; their seed-to-seed standard deviation sd measures that
-  randomness. The mean over 3 seeds then varies with standard error sd/√3, so requiring
-  mean ≥ baseline mean − 2·sd allows 3.5 standard errors (a false alarm well under 1 in 1,000)
-  while a learner that stops learning (falling towards RW) fails.
+* Learners (each with both inputs): each seed is deterministic on one machine, but a change
+  anywhere in the training path (a new default, a library update, another BLAS) reshuffles the
+  randomness. The baseline records 10 seeds; CI's 3-seed mean must reach the one-sided prediction
+  bound of ``suite.study.baseline.floor``, whose false-alarm rate across all learners together is
+  at most 1% per CI run (checked by simulation below), while a learner that stops learning
+  (falling to RW) fails.
 * The whole study is deterministic: two runs give identical rows.
 """
 
 import json
 
+import numpy as np
 import pandas as pd
 import pytest
 
 from suite.study import run_study
-from suite.study.baseline import BASELINE, baseline_from_rows
+from suite.study.baseline import (
+    BASELINE,
+    CI_SEEDS,
+    FALSE_ALARM_RATE,
+    baseline_from_rows,
+    floor,
+)
 
 WALL = ["episode_seconds", "train_seconds"]
 
@@ -51,23 +58,48 @@ def baseline():
 def test_heuristics_reproduce_the_baseline_exactly(first, baseline):
     now = baseline_from_rows(first)
     assert set(now["heuristics"]) == set(baseline["heuristics"])
-    for method, values in baseline["heuristics"].items():
-        for episode, value in values.items():
-            assert now["heuristics"][method][episode] == pytest.approx(value, abs=1e-9), (
+    for method, values in now["heuristics"].items():
+        assert len(values) == CI_SEEDS * 5
+        for episode, value in values.items():  # CI's seeds are the baseline's first ones
+            assert value == pytest.approx(baseline["heuristics"][method][episode], abs=1e-9), (
                 method,
                 episode,
             )
 
 
-def test_learners_reach_their_baseline(first, baseline):
+def test_learners_reach_their_floor(first, baseline):
     now = baseline_from_rows(first)
     assert set(now["learners"]) == set(baseline["learners"])
+    assert len(baseline["learners"]) == 10  # five learners × two inputs
     rw = sum(baseline["heuristics"]["rw"].values()) / len(baseline["heuristics"]["rw"])
-    for method, record in baseline["learners"].items():
-        floor = record["mean"] - 2 * record["sd"]
-        got = now["learners"][method]["mean"]
-        assert got >= floor, f"{method}: {got:.3f} < {record['mean']:.3f} − 2 × {record['sd']:.3f}"
+    for key, record in baseline["learners"].items():
+        assert record["seeds"] >= 5
+        got = now["learners"][key]["mean"]
+        assert got >= record["floor"], f"{key}: {got:.3f} < floor {record['floor']:.3f}"
         assert record["mean"] > rw  # the baseline itself is a learner that learned
+
+
+def test_floor_false_alarm_rate_is_at_most_one_percent_across_learners():
+    """Simulate CI runs where nothing changed but the randomness: a baseline of m seeds and a new
+    run of 3 seeds per learner, all from one normal seed distribution."""
+    rng = np.random.default_rng(0)
+    runs, learners, m, k = 100_000, 10, 10, CI_SEEDS
+    base = rng.normal(50.0, 4.0, size=(runs, learners, m))
+    new = rng.normal(50.0, 4.0, size=(runs, learners, k)).mean(axis=2)
+    mean, sd = base.mean(axis=2), base.std(axis=2, ddof=1)
+    bound = np.vectorize(lambda a, b: floor(a, b, m, k, learners))(mean[:2000], sd[:2000])
+    t = (mean - new) / (sd * np.sqrt(1 / k + 1 / m))  # alarm when new < floor
+    from scipy import stats as sps
+
+    crit = sps.t.ppf(1 - FALSE_ALARM_RATE / learners, m - 1)
+    np.testing.assert_allclose(bound, mean[:2000] - crit * sd[:2000] * np.sqrt(1 / k + 1 / m))
+    rate = np.mean((t > crit).any(axis=1))
+    assert rate <= FALSE_ALARM_RATE + 3 * np.sqrt(FALSE_ALARM_RATE / runs)
+    assert rate > 0.5 * FALSE_ALARM_RATE  # the bound is not needlessly loose
+    # the old rule (mean − 2·sd over 3 seeds, sd from 3 seeds) raised far more alarms
+    old_sd = base[:, :, :3].std(axis=2, ddof=1)
+    old = (new < base[:, :, :3].mean(axis=2) - 2 * old_sd).any(axis=1).mean()
+    assert old > 0.15
 
 
 def test_the_study_is_deterministic(first, second):

@@ -42,3 +42,56 @@ def test_mean_bootstrap():
     assert point == 4.5 and lo < 4.5 < hi
     with pytest.raises(ValueError, match="non-empty"):
         bootstrap_ci(np.array([]))
+
+
+# ------------------------------------------------------------------ honest intervals across seeds
+HONEST = ["normal", "gamma(2) (skewness 1.4)", "lognormal(0.5) (skewness 1.75)"]
+
+
+@pytest.mark.parametrize("seeds", [3, 5, 10])
+@pytest.mark.parametrize("distribution", HONEST)
+def test_study_interval_covers_at_least_92_percent(seeds, distribution):
+    """The interval the studies report (Hall's t) covers the true mean ≥ 92% of the time; the
+    percentile bootstrap it replaced does not (so the check can fail)."""
+    from suite.stats import coverage
+
+    got = coverage(seeds, distribution, "hall", runs=40000, seed=seeds)
+    assert got >= 0.92, f"{distribution}, {seeds} seeds: {got:.4f}"
+    assert coverage(seeds, distribution, "bootstrap", runs=4000, seed=seeds) < 0.91
+
+
+def test_mean_ci_is_students_t_on_symmetric_data_and_wider_on_the_skewed_side():
+    from suite.stats import mean_ci
+
+    x = np.array([1.0, 2.0, 3.0, 4.0, 5.0])  # skewness 0
+    mean, lo, hi = mean_ci(x)
+    half = sps.t.ppf(0.975, 4) * x.std(ddof=1) / np.sqrt(5)
+    assert (mean, lo, hi) == pytest.approx((3.0, 3.0 - half, 3.0 + half))
+    skewed = np.array([1.0, 1.1, 1.2, 1.3, 4.0])  # long right tail
+    m, lo, hi = mean_ci(skewed)
+    assert hi - m > m - lo > 0
+    assert np.isnan(mean_ci(np.array([2.0]))[1])
+    with pytest.raises(ValueError, match="must not be empty"):
+        mean_ci(np.array([]))
+
+
+def test_diff_ci_is_welchs_interval():
+    from suite.stats import diff_ci
+
+    rng = np.random.default_rng(5)
+    a, b = rng.normal(3, 1, 6), rng.normal(1, 2, 4)
+    d, lo, hi = diff_ci(a, b)
+    want = sps.ttest_ind(a, b, equal_var=False).confidence_interval(0.95)
+    assert d == pytest.approx(a.mean() - b.mean())
+    assert (lo, hi) == pytest.approx((want.low, want.high))
+
+
+def test_verdict_of_both_ways():
+    from suite.stats import verdict_of
+
+    assert verdict_of(1.0, 2.0, 0.0) == "confirmed"
+    assert verdict_of(-2.0, -1.0, 0.0) == "refuted"
+    assert verdict_of(-1.0, 1.0, 0.0) == "inconclusive"
+    assert verdict_of(1.0, 2.0, 2.5, above=False) == "confirmed"
+    assert verdict_of(3.0, 4.0, 2.5, above=False) == "refuted"
+    assert verdict_of(float("nan"), 1.0, 0.0) == "inconclusive"

@@ -15,6 +15,7 @@ from suite.study.__main__ import main as study_main
 
 TINY = """
 kind = "evaluate"
+check = "objectives"
 figure = "test"
 claim = "SSPG beats RW."
 

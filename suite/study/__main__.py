@@ -35,7 +35,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--update-baseline",
         action="store_true",
-        help="regression only: write results/regression/baseline.json from this run (prints the diff)",
+        help="regression only: write results/regression/baseline.json from this run (prints the "
+        "diff); runs 10 seeds unless --seeds says otherwise",
     )
     parser.add_argument("--no-progress", action="store_true", help="hide progress bars")
     args = parser.parse_args(argv)
@@ -53,6 +54,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise ValueError(f"executor must be one of {EXECUTORS}, got {args.executor!r}")
         if args.update_baseline and names != ["regression"]:
             raise ValueError("update-baseline: only with the regression study")
+        if args.update_baseline:
+            from suite.study.baseline import BASELINE_SEEDS
+
+            args.seeds = BASELINE_SEEDS if args.seeds is None else args.seeds
+            if args.seeds < 2:
+                raise ValueError(f"seeds: a baseline needs ≥ 2 seeds, got {args.seeds}")
         if args.address and args.executor != "ray":
             raise ValueError("address: only with --executor ray")
         for folder in (args.results, args.reports):
@@ -64,6 +71,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     limit_threads()
     for spec in specs:
+        for warning in spec.warnings(args.quick, args.seeds):
+            print(f"warning: {warning}", file=sys.stderr)
         out = run_study(
             spec.name,
             quick=args.quick,

@@ -1,8 +1,16 @@
 """The CI reward baseline of the regression study: ``results/regression/baseline.json``.
 
-Heuristics are recorded exactly (team objective of every seed × episode); learners as the mean
-and the seed-to-seed standard deviation of their evaluated team objective after the CI-sized
-training of the spec.
+Heuristics are recorded exactly (team objective of every seed × episode); each learner × input as
+the per-seed objectives of ``BASELINE_SEEDS`` seeds after the CI-sized training of the spec, with
+the floor CI holds a new ``CI_SEEDS``-seed mean to.
+
+The floor is a one-sided prediction bound. If a change to the code only reshuffles a learner's
+randomness, a new k-seed mean and the baseline's m-seed mean are draws of the same seed
+distribution (assumed normal), so (new − baseline) / (s·√(1/k + 1/m)) is Student-t with m − 1
+degrees of freedom, s the baseline's seed-to-seed standard deviation. With L learner rows and a
+false-alarm rate of at most ``FALSE_ALARM_RATE`` per CI run across all of them (Bonferroni: α =
+rate / L each), the floor is mean − t_{1−α, m−1} · s · √(1/k + 1/m). ``tests/test_regression.py``
+checks the rate by simulation.
 """
 
 from __future__ import annotations
@@ -14,22 +22,45 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from scipy import stats as sps
 
 from suite.io import write_text_atomic
 from suite.methods import METHODS
 
 BASELINE = Path(__file__).resolve().parents[2] / "results" / "regression" / "baseline.json"
+#: seeds the baseline is recorded from (``--update-baseline`` runs them) and seeds CI runs
+BASELINE_SEEDS, CI_SEEDS = 10, 3
+#: the chance, per CI run, that some learner falls below its floor by randomness alone
+FALSE_ALARM_RATE = 0.01
+
+
+def floor(
+    mean: float, sd: float, m: int, k: int, learners: int, rate: float = FALSE_ALARM_RATE
+) -> float:
+    """The one-sided prediction bound for a new k-seed mean given an m-seed baseline (see above)."""
+    if m < 2:
+        raise ValueError(f"a floor needs a baseline of at least 2 seeds, got {m}")
+    alpha = rate / learners
+    return float(mean - sps.t.ppf(1 - alpha, m - 1) * sd * np.sqrt(1 / k + 1 / m))
+
+
+def learner_key(method: str, obs_mode: str) -> str:
+    """A learner row of the baseline: ``method/obs_mode``."""
+    return f"{method}/{obs_mode}"
 
 
 def baseline_from_rows(rows: pd.DataFrame) -> dict[str, Any]:
     """The baseline record of a regression study's rows."""
-    teams = rows.groupby(["method", "seed", "episode"])["objective"].first().reset_index()
+    teams = (
+        rows.groupby(["method", "obs_mode", "seed", "episode"])["objective"].first().reset_index()
+    )
     heuristics, learners = {}, {}
-    for method, group in teams.groupby("method"):
+    for (method, mode), group in teams.groupby(["method", "obs_mode"]):
         if METHODS[method].learns:
             per_seed = group.groupby("seed")["objective"].mean()
-            learners[method] = {
+            learners[learner_key(method, mode)] = {
                 "objective_by_seed": [float(v) for v in per_seed],
+                "seeds": len(per_seed),
                 "mean": float(per_seed.mean()),
                 "sd": float(per_seed.std(ddof=1)) if len(per_seed) > 1 else 0.0,
             }
@@ -37,6 +68,11 @@ def baseline_from_rows(rows: pd.DataFrame) -> dict[str, Any]:
             heuristics[method] = {
                 f"{int(r.seed)}/{int(r.episode)}": float(r.objective) for r in group.itertuples()
             }
+    for record in learners.values():
+        if record["seeds"] >= 2:
+            record["floor"] = floor(
+                record["mean"], record["sd"], record["seeds"], CI_SEEDS, len(learners)
+            )
     world_columns = [
         "height",
         "width",
@@ -48,13 +84,18 @@ def baseline_from_rows(rows: pd.DataFrame) -> dict[str, Any]:
         "reward",
         "starts",
         "start_seed",
-        "obs_mode",
     ]
     first = rows.iloc[0]
     return {
         "world": {
             c: (first[c].item() if isinstance(first[c], np.generic) else first[c])
             for c in world_columns
+        },
+        "floor": {
+            "false_alarm_rate_per_ci_run": FALSE_ALARM_RATE,
+            "ci_seeds": CI_SEEDS,
+            "learner_rows": len(learners),
+            "rule": "mean − t_{1−α, m−1} · sd · √(1/k + 1/m), α = rate / learner_rows",
         },
         "heuristics": heuristics,
         "learners": learners,

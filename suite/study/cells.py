@@ -39,29 +39,56 @@ def run_cell(cell: dict[str, Any]) -> tuple[str, pd.DataFrame, float]:
 
 def _evaluate_cell(cell: dict[str, Any], config: EnvConfig) -> pd.DataFrame:
     method, seed, train = cell["method"], int(cell["seed"]), cell.get("train")
-    extra: dict[str, Any] = {"train_episodes": None, "train_timesteps": None, "train_seconds": 0.0}
-    policy: Any = method
-    if METHODS[method].learns:
-        assert train is not None
-        per_episode = config.n_robots * config.budget_moves
-        start = time.perf_counter()
-        if "episodes" in train:
-            timesteps = int(train["episodes"]) * per_episode
-            extra["train_episodes"] = int(train["episodes"])
-        else:
-            timesteps = int(train["timesteps"])
-        extra["train_timesteps"] = timesteps
-        cls: Any = METHODS[method]
-        if method == "mf_lstm_dqn":
-            policy = cls.train(config, timesteps, seed=seed, episodes=extra["train_episodes"])
-        else:
-            policy = cls.train(config, timesteps, seed=seed)
-        extra["train_seconds"] = time.perf_counter() - start
-    rows = evaluate(config, policy, int(cell["episodes"]), seed, extra=extra)
-    # the bound of each episode's own start cells (rows come episode by episode, robot by robot)
+    if not METHODS[method].learns:
+        extra = {"train_episodes": None, "train_timesteps": None, "train_seconds": 0.0}
+        return _with_bounds(
+            evaluate(config, method, int(cell["episodes"]), seed, extra=extra), config
+        )
+    assert train is not None
+    hyper = cell.get("hyperparameters") or {}
+    per_episode = config.n_robots * config.budget_moves
+    cls: Any = METHODS[method]
+    start = time.perf_counter()
+    if method == "mf_lstm_dqn":
+        episodes = int(train["episodes"])
+        checkpoints = tuple(int(e) for e in train.get("checkpoints", []) if int(e) < episodes)
+        policy = cls.train(
+            config,
+            episodes * per_episode,
+            seed=seed,
+            episodes=episodes,
+            hyperparameters=hyper,
+            checkpoints=checkpoints,
+        )
+        stages = [(e, e * per_episode) for e in checkpoints] + [(episodes, episodes * per_episode)]
+    else:
+        timesteps = (
+            int(train["timesteps"])
+            if "timesteps" in train
+            else int(train["episodes"]) * per_episode
+        )
+        policy = cls.train(config, timesteps, seed=seed, hyperparameters=hyper)
+        stages = [(int(train["episodes"]) if "episodes" in train else None, timesteps)]
+    seconds = time.perf_counter() - start
+    frames = []
+    for episodes_done, timesteps in stages:
+        acting = policy
+        if method == "mf_lstm_dqn" and episodes_done in policy.model.checkpoints:
+            acting = policy.at_checkpoint(episodes_done)
+        extra = {
+            "train_episodes": episodes_done,
+            "train_timesteps": timesteps,
+            "train_seconds": seconds,
+        }
+        frames.append(evaluate(config, acting, int(cell["episodes"]), seed, extra=extra))
+    return _with_bounds(pd.concat(frames, ignore_index=True), config)
+
+
+def _with_bounds(rows: pd.DataFrame, config: EnvConfig) -> pd.DataFrame:
+    """The certified bound of each episode's own start cells, and the objective's ratio to it."""
     bounds: dict[tuple[tuple[int, int], ...], float] = {}
     values: list[float] = []
-    for _, team in rows.groupby("episode", sort=True):
+    for _, team in rows.groupby(["train_episodes", "episode"], sort=False, dropna=False):
         starts = tuple((int(r), int(c)) for r, c in (json.loads(p)[0] for p in team["path"]))
         if starts not in bounds:
             bounds[starts] = upper_bound(config, starts)
@@ -74,8 +101,14 @@ def _evaluate_cell(cell: dict[str, Any], config: EnvConfig) -> pd.DataFrame:
 def _convergence_cell(cell: dict[str, Any], config: EnvConfig) -> pd.DataFrame:
     log: list[dict[str, Any]] = []
     cls: Any = METHODS["mf_lstm_dqn"]
+    episodes = int(cell["train_episodes"])
     cls.train(
-        config, 1, seed=int(cell["seed"]), episodes=int(cell["train_episodes"]), callback=log.append
+        config,
+        episodes * config.n_robots * config.budget_moves,
+        seed=int(cell["seed"]),
+        episodes=episodes,
+        hyperparameters=cell.get("hyperparameters") or {},
+        callback=log.append,
     )
     columns = config_columns(config)
     rows = [
@@ -99,7 +132,8 @@ def _scaling_cell(cell: dict[str, Any], config: EnvConfig) -> pd.DataFrame:
     from suite.methods.mf_lstm_dqn import MFLSTMDQN
 
     warm, timed = int(cell["warmup_episodes"]), int(cell["timed_episodes"])
-    model = MFLSTMDQN(config, seed=int(cell["seed"]), learning_starts=max(1, warm // 2))
+    hyper = {**(cell.get("hyperparameters") or {}), "learning_starts": max(1, warm // 2)}
+    model = MFLSTMDQN(config, seed=int(cell["seed"]), **hyper)
     model.learn(warm)  # fill the replay memory: every timed episode trains
     start = time.perf_counter()
     model.learn(timed)

@@ -1,168 +1,535 @@
-"""Each study's test of the paper's claim: a verdict in words and the table behind it."""
+"""The paper's claims, tested on a study's rows: verdicts as data.
+
+``check_claim(kind, rows)`` returns a list of records, each
+
+    {"claim": text, "statistic": what was computed, "value": its value, "threshold": the line it
+     is judged against, "verdict": "confirmed" | "refuted" | "inconclusive", "detail": {numbers}}
+
+``kind`` is the ``check = "..."`` field of the study's TOML. A verdict is ``confirmed`` when the
+statistic's 95% interval lies on the claimed side of the threshold, ``refuted`` when it lies wholly
+on the other side and ``inconclusive`` when it straddles it. Claims about the paper's method are
+tested on the learner with the paper's own input first; the learner with our uncertainty patches
+follows, its records saying so. Intervals over seeds are Hall's t-intervals (``suite.stats``).
+"""
 
 from __future__ import annotations
 
 import json
+from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from suite.plotting import config_from_row, residual_variance
-from suite.stats import iqm, probability_of_improvement
-from suite.study.figures import _labels, iqm_table, scaling_fit, team_table
+from suite.stats import CI_LABEL, diff_ci, mean_ci, probability_of_improvement, verdict_of
+from suite.study.figures import (
+    INPUT_ORDER,
+    INPUTS,
+    label_of,
+    label_order,
+    learns,
+    plateau_episode,
+    quadratic_share,
+    seed_table,
+    smoothing_window,
+    team_table,
+    within_episode_ratio,
+)
+
+VERDICTS = ("confirmed", "refuted", "inconclusive")
+#: the paper's numbers the checks are judged against
+PAPER = {
+    "trained_episodes": 4253,  # Fig. 2
+    "plateau_episode": 1500,  # Fig. 4
+    "plateau_spread": 1.5,  # Fig. 4: rewards vary "with as much as 50%"
+    "mf_ratio": 2.5,  # Fig. 6
+    "sspg_ratio": 6.0,  # Fig. 6
+}
+#: "about 1,500 episodes": a plateau no later than a third past it
+PLATEAU_LIMIT = PAPER["plateau_episode"] * 4 / 3
+#: trained at least this many episodes, a plateau before PLATEAU_LIMIT can be seen to hold
+PLATEAU_MIN_TRAINING = 3000
+#: Fig. 3's "approximately linear": the quadratic term makes at most this share of the rise
+QUADRATIC_LIMIT = 0.2
+#: Fig. 2's "comparable to SSPG's": at least this fraction of SSPG's objective
+COMPARABLE = 0.9
 
 
-def check_claim(study: str, rows: pd.DataFrame) -> tuple[str, pd.DataFrame]:
-    """(verdict, table) for a study's rows."""
-    checker = {
+def record(
+    claim: str, statistic: str, value: float, threshold: float, verdict: str, **detail: Any
+) -> dict[str, Any]:
+    """One claim record (JSON-ready: numpy numbers become floats, inf/nan stay floats)."""
+    if verdict not in VERDICTS:
+        raise ValueError(f"verdict must be one of {VERDICTS}, got {verdict!r}")
+    return {
+        "claim": claim,
+        "statistic": statistic,
+        "value": _plain(value),
+        "threshold": _plain(threshold),
+        "verdict": verdict,
+        "detail": {k: _plain(v) for k, v in detail.items()},
+    }
+
+
+def _plain(v: Any) -> Any:
+    if isinstance(v, (np.floating, np.integer)):
+        return v.item()
+    if isinstance(v, dict):
+        return {k: _plain(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return [_plain(x) for x in v]
+    return v
+
+
+def check_claim(kind: str, rows: pd.DataFrame) -> list[dict[str, Any]]:
+    """The claim records of a study's rows; ``kind`` is its spec's ``check``."""
+    checks = {
         "uncertainty": _uncertainty,
         "scaling": _scaling,
         "convergence": _convergence,
         "comparison": _comparison,
         "distribution": _distribution,
-    }.get(study.split("_")[0], _objectives)
-    return checker(rows)
+        "objectives": _objectives,
+    }
+    if kind not in checks:
+        raise ValueError(f"check must be one of {tuple(checks)}, got {kind!r}")
+    if rows.empty:
+        return []
+    return checks[kind](rows)
 
 
-def _objectives(rows: pd.DataFrame) -> tuple[str, pd.DataFrame]:
-    table = iqm_table(team_table(rows), ["label"])
-    return "Team objective per method (IQM over seeds, 95% stratified-bootstrap interval).", table
+def claims_table(records: list[dict[str, Any]]) -> pd.DataFrame:
+    """The records as a table (claim, statistic, value, threshold, verdict, interval)."""
+    return pd.DataFrame(
+        [
+            {
+                "claim": r["claim"],
+                "statistic": r["statistic"],
+                "value": r["value"],
+                "interval": (
+                    f"[{r['detail']['ci_low']:.3g}, {r['detail']['ci_high']:.3g}]"
+                    if "ci_low" in r["detail"]
+                    else ""
+                ),
+                "threshold": r["threshold"],
+                "verdict": r["verdict"],
+            }
+            for r in records
+        ]
+    )
 
 
-def _uncertainty(rows: pd.DataFrame) -> tuple[str, pd.DataFrame]:
-    rows = rows.assign(label=_labels(rows))
+def _learner_modes(rows: pd.DataFrame, method: str = "mf_lstm_dqn") -> list[str]:
+    present = set(rows.loc[rows["method"] == method, "obs_mode"].dropna())
+    return [m for m in INPUT_ORDER if m in present]
+
+
+def _ci(values: np.ndarray) -> dict[str, float]:
+    point, low, high = mean_ci(np.asarray(values, float))
+    return {"mean": point, "ci_low": low, "ci_high": high, "interval": CI_LABEL}
+
+
+# ------------------------------------------------------------------------------------ Fig. 2
+def _uncertainty(rows: pd.DataFrame) -> list[dict[str, Any]]:
     out = []
-    for label, team in rows[(rows["episode"] == 0) & (rows["seed"] == 0)].groupby("label"):
+    variance: dict[tuple, float] = {}
+    for key, team in rows.groupby(
+        ["method", "obs_mode", "train_episodes", "seed", "episode"], dropna=False
+    ):
         team = team.sort_values("robot")
         config = config_from_row(team.iloc[0])
-        var = residual_variance(config, [json.loads(p) for p in team["path"]])
-        out.append(
-            {
-                "panel": label,
-                "objective": team["objective"].iloc[0],
-                "mean_residual_variance": var.mean(),
-            }
+        variance[key] = float(
+            residual_variance(config, [json.loads(p) for p in team["path"]]).mean()
         )
-    table = pd.DataFrame(out)
-    mf = table[table["panel"].str.startswith("mf_lstm_dqn")].reset_index(drop=True)
-    sspg = table[table["panel"] == "sspg"]
-    if len(mf) >= 2 and len(sspg):
-        early, trained = mf.iloc[0], mf.iloc[-1]
-        less = trained["mean_residual_variance"] < early["mean_residual_variance"]
-        ratio = trained["objective"] / sspg["objective"].iloc[0]
-        verdict = (
-            f"Trained MF-LSTM-DQN leaves {'less' if less else 'more'} residual uncertainty than early in "
-            f"training (mean posterior variance {trained['mean_residual_variance']:.3f} vs "
-            f"{early['mean_residual_variance']:.3f}): {'confirmed' if less else 'not confirmed'}. "
-            f"Its objective is {ratio:.2f}× SSPG's on these start cells."
-        )
-    else:
-        verdict = "Residual uncertainty per panel."
-    return verdict, table
-
-
-def _scaling(rows: pd.DataFrame) -> tuple[str, pd.DataFrame]:
-    slope, intercept, r2 = scaling_fit(rows)
-    table = (
-        rows.groupby("n_robots")["seconds_per_episode"].agg(["mean", "std", "count"]).reset_index()
+    res = pd.Series(variance).rename_axis(
+        ["method", "obs_mode", "train_episodes", "seed", "episode"]
     )
-    linear = r2 >= 0.95
-    verdict = (
-        f"Training time per episode is linear in the number of robots: "
-        f"{'confirmed' if linear else 'not confirmed'} (least squares {slope * 1e3:.3f} ms/robot + "
-        f"{intercept * 1e3:.3f} ms, R² = {r2:.4f}; the test is R² ≥ 0.95)."
-    )
-    return verdict, table
-
-
-def _convergence(rows: pd.DataFrame) -> tuple[str, pd.DataFrame]:
-    last = rows["episode"].max()
-    tenth = max(1, last // 10)
-    teams = rows.groupby(["seed", "episode"])["team_return"].first().reset_index()
-    final = teams[teams["episode"] > last - tenth]["team_return"].to_numpy()
-    before = teams[(teams["episode"] > last - 2 * tenth) & (teams["episode"] <= last - tenth)][
-        "team_return"
-    ].to_numpy()
-    change = (iqm(final) - iqm(before)) / abs(iqm(before))
-    per_robot = rows[rows["episode"] > last - tenth].groupby("robot")["robot_return"].mean()
-    spread = per_robot.max() / per_robot.min() if per_robot.min() > 0 else np.inf
-    plateau = abs(change) < 0.05
-    verdict = (
-        f"Plateau by episode {last}: {'confirmed' if plateau else 'not confirmed'} (team return IQM "
-        f"{iqm(final):.1f} over the last {tenth} episodes vs {iqm(before):.1f} over the {tenth} before, "
-        f"{100 * change:+.1f}%; the test is |change| < 5%). Robots' final rewards differ by a factor "
-        f"{spread:.2f} (paper: up to 1.5)."
-    )
-    table = per_robot.rename("final_robot_return").reset_index()
-    return verdict, table
-
-
-def _comparison(rows: pd.DataFrame) -> tuple[str, pd.DataFrame]:
+    res = res.rename("residual").reset_index()
     teams = team_table(rows)
-    table = iqm_table(teams, ["label", "budget_pct", "n_robots"])
-    bound = teams.groupby(["budget_pct", "n_robots"])["upper_bound"].mean().rename("upper_bound")
-    table = table.join(bound, on=["budget_pct", "n_robots"])
-    table["optimality_ratio"] = table["objective"] / table["upper_bound"]
-    lines, wins, total = [], 0, 0
-    for (pct, n), group in teams.groupby(["budget_pct", "n_robots"]):
-        mf = group[group["method"] == "mf_lstm_dqn"].groupby("seed")["objective"].mean().to_numpy()
-        sspg = group[group["method"] == "sspg"].groupby("seed")["objective"].mean().to_numpy()
-        if n <= 3 or len(mf) == 0 or len(sspg) == 0:
+    sspg = teams[teams["method"] == "sspg"].groupby("seed")["objective"].mean()
+    for mode in _learner_modes(rows):
+        mf = res[(res["method"] == "mf_lstm_dqn") & (res["obs_mode"] == mode)]
+        stages = sorted(mf["train_episodes"].dropna().astype(int).unique())
+        label = label_of("mf_lstm_dqn", mode)
+        if len(stages) < 2:
             continue
-        p, lo, hi = probability_of_improvement(mf, sspg)
-        a = table[
-            (table["label"] == "mf_lstm_dqn")
-            & (table["budget_pct"] == pct)
-            & (table["n_robots"] == n)
-        ].iloc[0]
-        b = table[
-            (table["label"] == "sspg") & (table["budget_pct"] == pct) & (table["n_robots"] == n)
-        ].iloc[0]
-        better = a["ci_low"] > b["ci_high"]
-        wins += int(better)
-        total += 1
-        lines.append(
-            f"- budget {pct:g}%, {n} robots: MF-LSTM-DQN {a['objective']:.1f} [{a['ci_low']:.1f}, "
-            f"{a['ci_high']:.1f}] vs SSPG {b['objective']:.1f} [{b['ci_low']:.1f}, {b['ci_high']:.1f}]; "
-            f"P(MF > SSPG) = {p:.2f} [{lo:.2f}, {hi:.2f}]: {'yes' if better else 'no'}"
-        )
-    if total:
-        verdict = (
-            f"MF-LSTM-DQN beats SSPG (intervals apart) in {wins} of {total} settings with more than three "
-            f"robots: {'confirmed' if wins == total else 'not confirmed'}.\n" + "\n".join(lines)
-        )
-    else:
-        verdict = "No setting with more than three robots and both MF-LSTM-DQN and SSPG."
-    return verdict, table
-
-
-def _distribution(rows: pd.DataFrame) -> tuple[str, pd.DataFrame]:
-    rows = rows.assign(label=_labels(rows))
-    out = []
-    for label, group in rows.groupby("label"):
-        per_robot = group.groupby("robot")["robot_return"].mean()
+        early, trained = stages[0], stages[-1]
+        per_seed = mf.groupby(["train_episodes", "seed"])["residual"].mean()
+        e, t = per_seed.loc[early], per_seed.loc[trained]
+        seeds = sorted(set(e.index) & set(t.index))
+        diff = (t.loc[seeds] - e.loc[seeds]).to_numpy()
+        ci = _ci(diff)
         out.append(
-            {
-                "method": label,
-                "robot_min": per_robot.min(),
-                "robot_max": per_robot.max(),
-                "max_over_min": per_robot.max() / per_robot.min()
-                if per_robot.min() > 0
-                else np.inf,
-                "episode_max_over_min": group.groupby(["seed", "episode"])["robot_return"]
-                .agg(lambda s: s.max() / s.min() if s.min() > 0 else np.inf)
-                .median(),
+            record(
+                f"After training, {label} leaves less residual uncertainty than early in training",
+                "mean residual posterior variance, trained − early (mean over seeds)",
+                ci["mean"],
+                0.0,
+                verdict_of(ci["ci_low"], ci["ci_high"], 0.0, above=False),
+                input=mode,
+                early_episodes=int(early),
+                trained_episodes=int(trained),
+                paper_trained_episodes=PAPER["trained_episodes"],
+                early_residual=float(e.loc[seeds].mean()),
+                trained_residual=float(t.loc[seeds].mean()),
+                seeds=len(seeds),
+                **{k: v for k, v in ci.items() if k != "mean"},
+            )
+        )
+        mf_obj = (
+            teams[
+                (teams["method"] == "mf_lstm_dqn")
+                & (teams["obs_mode"] == mode)
+                & (teams["train_episodes"] == trained)
+            ]
+            .groupby("seed")["objective"]
+            .mean()
+        )
+        common = sorted(set(mf_obj.index) & set(sspg.index))
+        if common:
+            ratio = (mf_obj.loc[common] / sspg.loc[common]).to_numpy()
+            ci = _ci(ratio)
+            out.append(
+                record(
+                    f"Trained {label} collects an objective comparable to SSPG's "
+                    f"(at least {COMPARABLE:.0%} of it)",
+                    "objective of trained MF-LSTM-DQN / SSPG's, per seed (mean over seeds)",
+                    ci["mean"],
+                    COMPARABLE,
+                    verdict_of(ci["ci_low"], ci["ci_high"], COMPARABLE),
+                    input=mode,
+                    trained_episodes=int(trained),
+                    mf_objective=float(mf_obj.loc[common].mean()),
+                    sspg_objective=float(sspg.loc[common].mean()),
+                    seeds=len(common),
+                    **{k: v for k, v in ci.items() if k != "mean"},
+                )
+            )
+    return out
+
+
+# ------------------------------------------------------------------------------------ Fig. 3
+def _scaling(rows: pd.DataFrame) -> list[dict[str, Any]]:
+    out = []
+    for mode in _learner_modes(rows):
+        sub = rows[rows["obs_mode"] == mode]
+        x = sub["n_robots"].to_numpy(float)
+        y = sub["seconds_per_episode"].to_numpy(float)
+        fit = quadratic_share(x, y)
+        fewest = int(sub.groupby("n_robots")["seed"].nunique().min())
+        if fewest < 3:
+            verdict = "inconclusive"
+        elif fit["q_low"] > -QUADRATIC_LIMIT and fit["q_high"] < QUADRATIC_LIMIT:
+            verdict = "confirmed"
+        elif fit["q_low"] > QUADRATIC_LIMIT or fit["q_high"] < -QUADRATIC_LIMIT:
+            verdict = "refuted"
+        else:
+            verdict = "inconclusive"
+        out.append(
+            record(
+                f"Training time per episode of {label_of('mf_lstm_dqn', mode)} grows linearly "
+                "with the number of robots",
+                "share of the fitted rise made by the quadratic term of a least-squares "
+                "a + b·n + c·n² over seed-level points (0: a line, 1: a parabola)",
+                fit["q"],
+                QUADRATIC_LIMIT,
+                verdict,
+                input=mode,
+                ci_low=fit["q_low"],
+                ci_high=fit["q_high"],
+                interval="95% t-interval (delta method, n − 3 dof)",
+                rule=f"confirmed if the interval lies within ±{QUADRATIC_LIMIT}, refuted if it "
+                f"lies wholly outside, with ≥ 3 seeds per robot count",
+                seeds_per_robot_count=fewest,
+                slope_s_per_robot=fit["slope"],
+                intercept_s=fit["intercept"],
+                r2_of_line=fit["r2"],
+                robots=sorted(int(n) for n in set(x)),
+            )
+        )
+    return out
+
+
+# ------------------------------------------------------------------------------------ Fig. 4
+def _convergence(rows: pd.DataFrame) -> list[dict[str, Any]]:
+    out = []
+    total = int(rows["episode"].max())
+    window = smoothing_window(total)
+    for mode in _learner_modes(rows):
+        sub = rows[rows["obs_mode"] == mode]
+        label = label_of("mf_lstm_dqn", mode)
+        plateaus, spreads = [], []
+        for _, seed_rows in sub.groupby("seed"):
+            teams = seed_rows.groupby("episode")["team_return"].first().sort_index()
+            p = plateau_episode(teams.to_numpy(), window)
+            plateaus.append(p)
+            after = seed_rows[seed_rows["episode"] >= p]
+            robots = after.groupby("robot")["robot_return"].mean()
+            spreads.append(robots.max() / robots.min() if robots.min() > 0 else np.inf)
+        ci = _ci(np.array(plateaus, float))
+        if ci["ci_low"] > PLATEAU_LIMIT:
+            verdict = "refuted"
+        elif ci["ci_high"] <= PLATEAU_LIMIT and total >= PLATEAU_MIN_TRAINING:
+            verdict = "confirmed"
+        else:
+            verdict = "inconclusive"
+        eps = sub["epsilon"].to_numpy() if "epsilon" in sub else np.array([])
+        explored = int(sub.loc[sub["epsilon"] > eps.min(), "episode"].max()) if len(eps) else 0
+        out.append(
+            record(
+                f"{label}'s team reward reaches a plateau at about "
+                f"{PAPER['plateau_episode']:,} episodes",
+                f"plateau episode: the first after which the {window}-episode mean team return "
+                "stays within 5% of its final level (mean over seeds)",
+                ci["mean"],
+                PLATEAU_LIMIT,
+                verdict,
+                input=mode,
+                plateau_by_seed=plateaus,
+                trained_episodes=total,
+                exploration_ends_at_episode=explored,
+                window=window,
+                rule=f"confirmed if the interval lies at or below {PLATEAU_LIMIT:.0f} (a third "
+                f"past 1,500) and training ran ≥ {PLATEAU_MIN_TRAINING} episodes; refuted if "
+                "it lies above",
+                **{k: v for k, v in ci.items() if k != "mean"},
+            )
+        )
+        finite = np.array(spreads, float)
+        ci = (
+            _ci(finite)
+            if np.isfinite(finite).all()
+            else {
+                "mean": float("inf"),
+                "ci_low": float("nan"),
+                "ci_high": float("nan"),
+                "interval": CI_LABEL,
             }
         )
-    table = pd.DataFrame(out)
-    get = table.set_index("method")["max_over_min"]
-    if "mf_lstm_dqn" in get and "sspg" in get:
-        less = get["mf_lstm_dqn"] < get["sspg"]
-        verdict = (
-            f"Robots' mean rewards vary {get['mf_lstm_dqn']:.2f}× under MF-LSTM-DQN and "
-            f"{get['sspg']:.2f}× under SSPG (paper: 2.5× and 6×). MF-LSTM-DQN spreads reward more evenly "
-            f"than SSPG: {'confirmed' if less else 'not confirmed'}."
+        out.append(
+            record(
+                f"At the plateau, {label}'s robots' rewards differ by up to 50% (fixed starts)",
+                "max / min of the robots' mean rewards after the plateau (mean over seeds)",
+                ci["mean"],
+                PAPER["plateau_spread"],
+                verdict_of(ci["ci_low"], ci["ci_high"], PAPER["plateau_spread"], above=False),
+                input=mode,
+                spread_by_seed=[float(s) for s in spreads],
+                **{k: v for k, v in ci.items() if k != "mean"},
+            )
         )
-    else:
-        verdict = "Spread of reward among robots per method."
-    return verdict, table
+    return out
+
+
+# ------------------------------------------------------------------------------------ Fig. 5
+def _per_seed(teams: pd.DataFrame) -> pd.Series:
+    return teams.groupby("seed")["objective"].mean()
+
+
+def _comparison(rows: pd.DataFrame) -> list[dict[str, Any]]:
+    teams = team_table(rows)
+    out: list[dict[str, Any]] = []
+    for mode in _learner_modes(rows):
+        label = label_of("mf_lstm_dqn", mode)
+        for baseline in ("rw", "sspg"):
+            settings = []
+            for (scenario, n), group in teams.groupby(["scenario", "n_robots"]):
+                mf = _per_seed(
+                    group[(group["method"] == "mf_lstm_dqn") & (group["obs_mode"] == mode)]
+                )
+                base = _per_seed(group[group["method"] == baseline])
+                if n <= 3 or mf.empty or base.empty:
+                    continue
+                d, lo, hi = diff_ci(mf.to_numpy(), base.to_numpy())
+                p, plo, phi = probability_of_improvement(mf.to_numpy(), base.to_numpy())
+                verdict = verdict_of(lo, hi, 0.0)
+                settings.append(verdict)
+                out.append(
+                    record(
+                        f"{label} outperforms {label_of(baseline)} ({scenario}, {n} robots)",
+                        f"mean team objective over seeds, MF-LSTM-DQN − {label_of(baseline)} (nats)",
+                        d,
+                        0.0,
+                        verdict,
+                        input=mode,
+                        scenario=scenario,
+                        n_robots=int(n),
+                        mf=float(mf.mean()),
+                        baseline=float(base.mean()),
+                        seeds=[len(mf), len(base)],
+                        ci_low=lo,
+                        ci_high=hi,
+                        interval="95% Welch t-interval over seeds",
+                        probability_of_improvement=p,
+                        poi_low=plo,
+                        poi_high=phi,
+                        poi_interval="95% percentile bootstrap over seeds (undercovers at few seeds)",
+                    )
+                )
+            if settings:
+                wins = sum(v == "confirmed" for v in settings)
+                verdict = (
+                    "confirmed"
+                    if wins == len(settings)
+                    else "refuted"
+                    if "refuted" in settings
+                    else "inconclusive"
+                )
+                out.append(
+                    record(
+                        f"{label} outperforms {label_of(baseline)} for more than three robots, "
+                        "in every setting",
+                        "settings (scenario × robots > 3) where the difference's interval lies "
+                        "above 0",
+                        wins,
+                        len(settings),
+                        verdict,
+                        input=mode,
+                        refuted_settings=settings.count("refuted"),
+                        inconclusive_settings=settings.count("inconclusive"),
+                    )
+                )
+    # "a larger number of robots leads to a larger reward for all algorithms", per scenario
+    for scenario, group in teams.groupby("scenario"):
+        for lab in label_order(group["label"]):
+            sub = group[group["label"] == lab]
+            per_seed = sub.groupby(["n_robots", "seed"])["objective"].mean().reset_index()
+            if per_seed["n_robots"].nunique() < 2 or len(per_seed) < 3:
+                continue
+            slope, lo, hi = _slope_ci(
+                per_seed["n_robots"].to_numpy(float), per_seed["objective"].to_numpy(float)
+            )
+            out.append(
+                record(
+                    f"More robots give {lab} more team reward ({scenario})",
+                    "least-squares slope of the seed-level team objective on the number of robots "
+                    "(nats per robot)",
+                    slope,
+                    0.0,
+                    verdict_of(lo, hi, 0.0),
+                    scenario=scenario,
+                    input=sub["obs_mode"].dropna().iloc[0]
+                    if sub["obs_mode"].notna().any()
+                    else None,
+                    ci_low=lo,
+                    ci_high=hi,
+                    interval="95% t-interval of the OLS slope",
+                    robots=sorted(int(n) for n in per_seed["n_robots"].unique()),
+                )
+            )
+    return out
+
+
+def _slope_ci(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
+    from scipy import stats as sps
+
+    fit = sps.linregress(x, y)
+    dof = len(x) - 2
+    if dof < 1 or not np.isfinite(fit.stderr):
+        return float(fit.slope), float("nan"), float("nan")
+    half = float(sps.t.ppf(0.975, dof)) * fit.stderr
+    return float(fit.slope), float(fit.slope - half), float(fit.slope + half)
+
+
+# ------------------------------------------------------------------------------------ Fig. 6
+def _distribution(rows: pd.DataFrame) -> list[dict[str, Any]]:
+    ratios = within_episode_ratio(rows)
+    medians = ratios.groupby(["label", "method", "obs_mode", "seed"], dropna=False)[
+        "max_over_min"
+    ].median()
+    medians = medians.reset_index()
+    out = []
+
+    def stat(sub: pd.DataFrame) -> dict[str, Any]:
+        values = sub["max_over_min"].to_numpy(float)
+        if np.isfinite(values).all():
+            return _ci(values)
+        return {
+            "mean": float("inf"),
+            "ci_low": float("nan"),
+            "ci_high": float("nan"),
+            "interval": CI_LABEL,
+        }
+
+    sspg = medians[medians["method"] == "sspg"].set_index("seed")["max_over_min"]
+    statistic = (
+        "median over episodes of the within-episode max/min of robots' rewards (mean over seeds)"
+    )
+    for mode in _learner_modes(rows):
+        sub = medians[(medians["method"] == "mf_lstm_dqn") & (medians["obs_mode"] == mode)]
+        label = label_of("mf_lstm_dqn", mode)
+        ci = stat(sub)
+        out.append(
+            record(
+                f"Under {label} robots' rewards in an episode vary by at most 2.5×",
+                statistic,
+                ci["mean"],
+                PAPER["mf_ratio"],
+                verdict_of(ci["ci_low"], ci["ci_high"], PAPER["mf_ratio"], above=False),
+                input=mode,
+                by_seed=sub["max_over_min"].tolist(),
+                **{k: v for k, v in ci.items() if k != "mean"},
+            )
+        )
+        if len(sspg):
+            d, lo, hi = diff_ci(sspg.to_numpy(float), sub["max_over_min"].to_numpy(float))
+            out.append(
+                record(
+                    f"{label} spreads reward more evenly among robots than SSPG",
+                    "SSPG's statistic − MF-LSTM-DQN's (median within-episode max/min, mean over seeds)",
+                    d,
+                    0.0,
+                    verdict_of(lo, hi, 0.0),
+                    input=mode,
+                    ci_low=lo,
+                    ci_high=hi,
+                    interval="95% Welch t-interval over seeds",
+                )
+            )
+    if len(sspg):
+        ci = stat(medians[medians["method"] == "sspg"])
+        out.append(
+            record(
+                "Under SSPG robots' rewards in an episode vary by up to 6×",
+                statistic,
+                ci["mean"],
+                PAPER["sspg_ratio"],
+                verdict_of(ci["ci_low"], ci["ci_high"], PAPER["sspg_ratio"], above=False),
+                by_seed=sspg.tolist(),
+                **{k: v for k, v in ci.items() if k != "mean"},
+            )
+        )
+    return out
+
+
+# ----------------------------------------------------------------------------- other studies
+def _objectives(rows: pd.DataFrame) -> list[dict[str, Any]]:
+    teams = team_table(rows)
+    rw = _per_seed(teams[teams["method"] == "rw"])
+    out = []
+    table = seed_table(teams, ["label", "method", "obs_mode"])
+    for r in table.itertuples():
+        if r.method == "rw" or rw.empty:
+            continue
+        mine = _per_seed(teams[teams["label"] == r.label])
+        d, lo, hi = diff_ci(mine.to_numpy(), rw.to_numpy())
+        out.append(
+            record(
+                f"{r.label} collects more than RW",
+                f"mean team objective over seeds, {r.label} − RW (nats)",
+                d,
+                0.0,
+                verdict_of(lo, hi, 0.0),
+                input=r.obs_mode if learns(r.method) else None,
+                objective=r.objective,
+                objective_ci=[r.ci_low, r.ci_high],
+                rw=float(rw.mean()),
+                ci_low=lo,
+                ci_high=hi,
+                interval="95% Welch t-interval over seeds",
+            )
+        )
+    return out
+
+
+__all__ = ["INPUTS", "PAPER", "check_claim", "claims_table", "plateau_episode", "record"]

@@ -1,8 +1,16 @@
-"""The figures of each study (seaborn), and the aggregates behind them (IQM, 95% intervals)."""
+"""The figures of each study (seaborn, PNG and PDF), and the tables behind them.
+
+Across seeds every figure shows the mean over seeds (each seed's mean over its episodes) with
+``suite.stats.mean_ci`` (Hall's skewness-corrected t-interval, 95%, coverage checked by simulation
+in ``tests/test_stats.py``). Learners are labelled with the input they had: "MF-LSTM-DQN (paper
+input)" (own cell, budget left, mean action) or "MF-LSTM-DQN (with uncertainty patches)" (also the
+local posterior-uncertainty and visited patches, our extension).
+"""
 
 from __future__ import annotations
 
 import json
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -13,15 +21,110 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
+from suite.methods import METHODS  # noqa: E402
 from suite.plotting import config_from_row, plot_residual_uncertainty  # noqa: E402
-from suite.stats import stratified_bootstrap_ci  # noqa: E402
-from suite.study.spec import StudySpec  # noqa: E402
+from suite.stats import CI_LABEL, mean_ci  # noqa: E402
 
 sns.set_theme(style="whitegrid", context="notebook")
 
+#: how methods are named in figures, tables and claims
+DISPLAY = {
+    "rw": "RW",
+    "sspg": "SSPG",
+    "lawnmower": "Lawnmower",
+    "mf_lstm_dqn": "MF-LSTM-DQN",
+    "ppo": "PPO",
+    "dqn": "DQN",
+    "qrdqn": "QR-DQN",
+    "recurrent_ppo": "RecurrentPPO",
+}
+#: what each learner input is called wherever a learner's number is shown
+INPUTS = {
+    "paper": "paper input",
+    "local": "with uncertainty patches",
+    "global": "with the global uncertainty map",
+}
+#: the order inputs are reported in: the paper's own first
+INPUT_ORDER = ("paper", "local", "global")
+MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*", "<", ">")
+LINESTYLES = ("-", "--", "-.", ":")
 
-def make_figures(spec: StudySpec, rows: pd.DataFrame, out: Path) -> list[Path]:
-    """Draw the study's figure(s) into ``out``; returns the PNG paths."""
+
+def learns(method: str) -> bool:
+    return method in METHODS and METHODS[method].learns
+
+
+def label_of(method: str, obs_mode: str | None = None) -> str:
+    """ "SSPG", or "MF-LSTM-DQN (paper input)": a learner's label names its input."""
+    name = DISPLAY.get(method, method)
+    if learns(method) and obs_mode is not None:
+        return f"{name} ({INPUTS.get(obs_mode, obs_mode)})"
+    return name
+
+
+def labels(rows: pd.DataFrame) -> pd.Series:
+    """Each row's label: the method, the learner's input, and the training length where one
+    learner was evaluated at several (the uncertainty study's checkpoints)."""
+    modes = rows["obs_mode"] if "obs_mode" in rows else pd.Series(None, index=rows.index)
+    out = pd.Series(
+        [label_of(m, o) for m, o in zip(rows["method"], modes)], index=rows.index, dtype=object
+    )
+    if "train_episodes" not in rows:
+        return out
+    stages = rows.groupby(out)["train_episodes"].nunique()
+    several = out.map(stages).fillna(0) > 1
+    episodes = rows["train_episodes"].astype("Int64").astype(str)
+    return out.where(~several, out + " after " + episodes + " episodes")
+
+
+def scenario_of(row: pd.Series) -> str:
+    """ "team budget 40%" (``budget_pct``: the team's total moves fixed) or "20 moves per robot"."""
+    pct = row.get("budget_pct")
+    if pct is not None and not pd.isna(pct):
+        return f"team budget {float(pct):g}%"
+    return f"{int(row['budget_moves'])} moves per robot"
+
+
+def team_table(rows: pd.DataFrame) -> pd.DataFrame:
+    """One row per method × input × robots × budget × seed × episode (× training length)."""
+    rows = rows.assign(label=labels(rows), scenario=rows.apply(scenario_of, axis=1))
+    keys = ["method", "label", "obs_mode", "scenario", "n_robots", "budget_moves", "seed"]
+    keys += ["episode"] + (["train_episodes"] if "train_episodes" in rows else [])
+    agg = {"objective": ("objective", "first"), "team_return": ("team_return", "first")}
+    if "upper_bound" in rows:
+        agg["upper_bound"] = ("upper_bound", "first")
+    teams = rows.groupby(keys, dropna=False).agg(**agg).reset_index()
+    teams.loc[~teams["method"].map(learns), "obs_mode"] = None  # a heuristic has no input
+    return teams
+
+
+def seed_table(teams: pd.DataFrame, by: list[str], value: str = "objective") -> pd.DataFrame:
+    """Mean over seeds of each seed's mean ``value``, with the 95% Hall t-interval."""
+    out = []
+    for key, group in teams.groupby(by, dropna=False, sort=True):
+        per_seed = group.groupby("seed")[value].mean().to_numpy()
+        point, low, high = mean_ci(per_seed)
+        entry = dict(zip(by, key if isinstance(key, tuple) else (key,)))
+        entry.update({value: point, "ci_low": low, "ci_high": high, "seeds": len(per_seed)})
+        out.append(entry)
+    return pd.DataFrame(out)
+
+
+def label_order(labels_: pd.Series | list[str]) -> list[str]:
+    """Learners first, paper input before ours, then the heuristics."""
+    names = list(dict.fromkeys(labels_))
+
+    def key(label: str) -> tuple[int, int, str]:
+        for i, mode in enumerate(INPUT_ORDER):
+            if f"({INPUTS[mode]})" in label:
+                return (0, i, label)
+        return (1, 0, label)
+
+    return sorted(names, key=key)
+
+
+def make_figures(check: str, rows: pd.DataFrame, out: Path) -> list[Path]:
+    """Draw the figure of a study's ``check`` into ``out`` (PNG and PDF); returns the PNG paths."""
     if rows.empty:
         return []
     drawer = {
@@ -30,208 +133,281 @@ def make_figures(spec: StudySpec, rows: pd.DataFrame, out: Path) -> list[Path]:
         "convergence": _convergence,
         "comparison": _comparison,
         "distribution": _distribution,
-    }.get(spec.name.split("_")[0], _objective_bars)  # comparison_medium draws as comparison
-    paths = drawer(rows, out)
+        "objectives": _objective_bars,
+    }[check]
+    fig, name = drawer(rows)
+    png = out / f"{name}.png"
+    fig.savefig(png, dpi=150)
+    fig.savefig(out / f"{name}.pdf")
     plt.close("all")
-    return paths
+    return [png]
 
 
-def team_table(rows: pd.DataFrame) -> pd.DataFrame:
-    """One row per method × robots × budget × seed × episode: the team's objective and bound."""
-    keys = ["method", "label", "n_robots", "budget_pct", "budget_moves", "seed", "episode"]
-    rows = rows.assign(label=_labels(rows))
-    agg = {"objective": ("objective", "first"), "team_return": ("team_return", "first")}
-    if "upper_bound" in rows:
-        agg["upper_bound"] = ("upper_bound", "first")
-    return rows.groupby(keys, dropna=False).agg(**agg).reset_index()
-
-
-def iqm_table(teams: pd.DataFrame, by: list[str], value: str = "objective") -> pd.DataFrame:
-    """IQM of ``value`` over seeds (each seed's mean over episodes) with a 95% stratified interval."""
-    out = []
-    for key, group in teams.groupby(by, dropna=False, sort=True):
-        per_seed = group.groupby("seed")[value].mean().to_numpy()
-        point, low, high = stratified_bootstrap_ci(per_seed)
-        entry = dict(zip(by, key if isinstance(key, tuple) else (key,)))
-        entry.update({value: point, "ci_low": low, "ci_high": high, "seeds": len(per_seed)})
-        out.append(entry)
-    return pd.DataFrame(out)
-
-
-def _labels(rows: pd.DataFrame) -> pd.Series:
-    """Method names, with the training length where a method was run at several."""
-    labels = rows["method"].astype(str)
-    if "train_episodes" not in rows:
-        return labels
-    stages = rows.groupby("method")["train_episodes"].nunique()
-    several = rows["method"].map(stages).fillna(0) > 1
-    episodes = rows["train_episodes"].astype("Int64").astype(str)
-    return labels.where(~several, labels + " after " + episodes + " episodes")
-
-
-def _uncertainty(rows: pd.DataFrame, out: Path) -> list[Path]:
-    rows = rows.assign(label=_labels(rows))
-    ordered = rows.sort_values(["method", "train_episodes"], na_position="last")
-    panels = list(dict.fromkeys(ordered["label"]))
-    order = sorted(panels, key=lambda p: (not p.startswith("mf_lstm_dqn"), panels.index(p)))
-    fig, axes = plt.subplots(1, len(order), figsize=(4.6 * len(order), 4.4), squeeze=False)
-    for ax, label in zip(axes[0], order):
-        team = rows[(rows["label"] == label) & (rows["episode"] == 0) & (rows["seed"] == 0)]
-        team = team.sort_values("robot")
+def _uncertainty(rows: pd.DataFrame) -> tuple[plt.Figure, str]:
+    rows = rows.assign(label=labels(rows))
+    first = rows[(rows["episode"] == 0) & (rows["seed"] == 0)]
+    panels: list[str] = []
+    for mode in INPUT_ORDER:  # each learner input: early, then trained
+        mf = first[(first["method"] == "mf_lstm_dqn") & (first["obs_mode"] == mode)]
+        panels += list(dict.fromkeys(mf.sort_values("train_episodes")["label"]))
+    panels += [lab for lab in label_order(first["label"]) if lab not in panels]
+    cols = 3 if len(panels) > 4 else len(panels)
+    nrows = int(np.ceil(len(panels) / cols))
+    fig, axes = plt.subplots(nrows, cols, figsize=(4.4 * cols, 4.3 * nrows), squeeze=False)
+    for ax, label in zip(axes.flat, panels):
+        team = first[first["label"] == label].sort_values("robot")
         config = config_from_row(team.iloc[0])
         paths = [json.loads(p) for p in team["path"]]
-        title = f"{label}\nobjective {team['objective'].iloc[0]:.1f} nats"
-        plot_residual_uncertainty(config, paths, ax=ax, title=title, colorbar=ax is axes[0][-1])
+        title = (
+            f"{label.replace(' (', chr(10) + '(')}\nobjective {team['objective'].iloc[0]:.1f} nats"
+        )
+        plot_residual_uncertainty(config, paths, ax=ax, title=title, colorbar=True)
+        ax.title.set_fontsize(9)
+    for ax in list(axes.flat)[len(panels) :]:
+        ax.set_visible(False)
     fig.suptitle(
-        "Residual uncertainty at the end of an episode (cf. the paper's Fig. 2)", fontsize=11
+        "Residual uncertainty at the end of an episode, seed 0 (cf. the paper's Fig. 2)",
+        fontsize=11,
     )
     fig.tight_layout()
-    path = out / "uncertainty.png"
-    fig.savefig(path, dpi=110)
-    return [path]
+    return fig, "uncertainty"
 
 
-def scaling_fit(rows: pd.DataFrame) -> tuple[float, float, float]:
-    """Least-squares line of seconds per episode against robots: (slope, intercept, R²)."""
-    x, y = rows["n_robots"].to_numpy(float), rows["seconds_per_episode"].to_numpy(float)
-    slope, intercept = np.polyfit(x, y, 1)
-    fit = slope * x + intercept
+def quadratic_share(x: np.ndarray, y: np.ndarray) -> dict[str, float]:
+    """Least squares y = a + b·x + c·x² and the share of the fitted rise from min(x) to max(x)
+    that the quadratic term makes, q = c(x₁² − x₀²) / (ŷ(x₁) − ŷ(x₀)), with its t-interval
+    (delta method, n − 3 degrees of freedom). A line gives q ≈ 0, a parabola through 0 gives 1."""
+    from scipy import stats as sps
+
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    line = np.polyfit(x, y, 1)
+    fit = np.polyval(line, x)
     total = np.sum((y - y.mean()) ** 2)
     r2 = 1.0 - np.sum((y - fit) ** 2) / total if total > 0 else 1.0
-    return float(slope), float(intercept), float(r2)
+    out = {"slope": float(line[0]), "intercept": float(line[1]), "r2": float(r2)}
+    design = np.stack([np.ones_like(x), x, x**2], axis=1)
+    dof = len(x) - 3
+    if dof < 1 or np.linalg.matrix_rank(design) < 3:
+        return out | {"q": float("nan"), "q_low": float("nan"), "q_high": float("nan"), "dof": dof}
+    beta, *_ = np.linalg.lstsq(design, y, rcond=None)
+    resid = y - design @ beta
+    cov = (resid @ resid / dof) * np.linalg.inv(design.T @ design)
+    d1, d2 = x.max() - x.min(), x.max() ** 2 - x.min() ** 2
+    b, c = beta[1], beta[2]
+    rise = b * d1 + c * d2
+    q = c * d2 / rise
+    grad = np.array([0.0, -c * d2 * d1 / rise**2, d2 * b * d1 / rise**2])
+    se = float(np.sqrt(max(grad @ cov @ grad, 0.0)))
+    half = float(sps.t.ppf(0.975, dof)) * se
+    return out | {"q": float(q), "q_low": float(q - half), "q_high": float(q + half), "dof": dof}
 
 
-def _scaling(rows: pd.DataFrame, out: Path) -> list[Path]:
-    slope, intercept, r2 = scaling_fit(rows)
-    fig, ax = plt.subplots(figsize=(5.5, 4))
-    sns.scatterplot(
-        data=rows,
-        x="n_robots",
-        y=rows["seconds_per_episode"] * 1e3,
-        hue="seed",
-        ax=ax,
-        palette="deep",
-    )
-    xs = np.linspace(rows["n_robots"].min(), rows["n_robots"].max(), 50)
-    ax.plot(
-        xs,
-        (slope * xs + intercept) * 1e3,
-        "k--",
-        lw=1.2,
-        label=f"fit: {slope * 1e3:.2f} ms/robot, R² = {r2:.3f}",
-    )
+def _modes(rows: pd.DataFrame) -> list[str]:
+    present = set(rows["obs_mode"].dropna()) if "obs_mode" in rows else set()
+    return [m for m in INPUT_ORDER if m in present]
+
+
+def _scaling(rows: pd.DataFrame) -> tuple[plt.Figure, str]:
+    fig, ax = plt.subplots(figsize=(6.2, 4.2))
+    palette = sns.color_palette("colorblind", 3)
+    for i, mode in enumerate(_modes(rows)):
+        sub = rows[rows["obs_mode"] == mode]
+        x, y = sub["n_robots"].to_numpy(float), sub["seconds_per_episode"].to_numpy(float) * 1e3
+        fit = quadratic_share(x, y)
+        label = label_of("mf_lstm_dqn", mode)
+        ax.scatter(x, y, color=palette[i], marker=MARKERS[i], s=22, alpha=0.8, label=label)
+        means = sub.groupby("n_robots")["seconds_per_episode"].mean() * 1e3
+        ax.plot(means.index, means.to_numpy(), color=palette[i], lw=0.8, alpha=0.6)
+        xs = np.linspace(x.min(), x.max(), 50)
+        ax.plot(
+            xs,
+            fit["slope"] * xs + fit["intercept"],
+            color=palette[i],
+            ls="--",
+            lw=1.2,
+            label=f"line: {fit['slope']:.2f} ms/robot; quadratic share {fit['q']:.2f} "
+            f"[{fit['q_low']:.2f}, {fit['q_high']:.2f}]",
+        )
     ax.set_xlabel("robots")
     ax.set_ylabel("training time per episode (ms)")
-    ax.set_title("MF-LSTM-DQN training time per episode (cf. Fig. 3)", fontsize=11)
-    ax.legend(fontsize=8, title="seed", title_fontsize=8)
-    fig.tight_layout()
-    path = out / "scaling.png"
-    fig.savefig(path, dpi=110)
-    return [path]
-
-
-def _convergence(rows: pd.DataFrame, out: Path) -> list[Path]:
-    window = max(5, int(rows["episode"].max() // 30))
-    per_robot = rows.groupby(["episode", "robot"])["robot_return"].mean().reset_index()
-    per_robot["smoothed"] = per_robot.groupby("robot")["robot_return"].transform(
-        lambda s: s.rolling(window, min_periods=1).mean()
-    )
-    fig, ax = plt.subplots(figsize=(7, 4.2))
-    sns.lineplot(
-        data=per_robot, x="episode", y="smoothed", hue="robot", palette="tab10", ax=ax, lw=1.3
-    )
-    ax.set_ylabel(f"reward per robot (nats, {window}-episode mean)")
-    ax.set_xlabel("training episode")
-    first = rows.iloc[0]
     ax.set_title(
-        f"Per-robot reward during training, {int(first.n_robots)} robots, budget "
-        f"{first.budget_pct:g}% (cf. Fig. 4; mean of {rows['seed'].nunique()} seeds)",
+        f"MF-LSTM-DQN training time per episode (cf. Fig. 3; each point a seed, "
+        f"{rows['seed'].nunique()} seeds)",
         fontsize=10,
     )
+    ax.legend(fontsize=7)
     fig.tight_layout()
-    path = out / "convergence.png"
-    fig.savefig(path, dpi=110)
-    return [path]
+    return fig, "scaling"
 
 
-def _comparison(rows: pd.DataFrame, out: Path) -> list[Path]:
-    teams = team_table(rows)
-    table = iqm_table(teams, ["label", "budget_pct", "n_robots"])
-    bounds = teams.groupby(["budget_pct", "n_robots"])["upper_bound"].mean().reset_index()
-    budgets = sorted(teams["budget_pct"].unique())
+def smoothing_window(episodes: int) -> int:
+    """The rolling window of the convergence curves and of the plateau test."""
+    return max(5, int(episodes // 30))
+
+
+def plateau_episode(team_returns: np.ndarray, window: int, tolerance: float = 0.05) -> int:
+    """The first episode (1-based) after which the ``window``-episode rolling mean of the team
+    return stays within ``tolerance`` of its final level (the mean of the last 10% of episodes)."""
+    x = np.asarray(team_returns, float)
+    n = len(x)
+    final = x[n - max(1, n // 10) :].mean()
+    smooth = pd.Series(x).rolling(window, min_periods=1).mean().to_numpy()
+    outside = np.abs(smooth - final) > tolerance * abs(final)
+    if not outside.any():
+        return 1
+    return int(np.nonzero(outside)[0][-1] + 2)
+
+
+def _convergence(rows: pd.DataFrame) -> tuple[plt.Figure, str]:
+    modes = _modes(rows)
+    last = int(rows["episode"].max())
+    window = smoothing_window(last)
     fig, axes = plt.subplots(
-        1, len(budgets), figsize=(6.2 * len(budgets), 4.4), squeeze=False, sharey=True
+        1, len(modes), figsize=(6.4 * len(modes), 4.3), squeeze=False, sharey=True
     )
-    palette = dict(
-        zip(sorted(table["label"].unique()), sns.color_palette("deep", table["label"].nunique()))
+    for ax, mode in zip(axes[0], modes):
+        sub = rows[rows["obs_mode"] == mode]
+        per_robot = sub.groupby(["episode", "robot"])["robot_return"].mean().reset_index()
+        per_robot["smoothed"] = per_robot.groupby("robot")["robot_return"].transform(
+            lambda s: s.rolling(window, min_periods=1).mean()
+        )
+        sns.lineplot(
+            data=per_robot,
+            x="episode",
+            y="smoothed",
+            hue="robot",
+            style="robot",
+            palette="colorblind",
+            ax=ax,
+            lw=1.2,
+        )
+        teams = sub.groupby(["seed", "episode"])["team_return"].first()
+        plateaus = [plateau_episode(s.to_numpy(), window) for _, s in teams.groupby("seed")]
+        ax.axvline(float(np.mean(plateaus)), color="k", ls=":", lw=1.2, label="plateau (mean)")
+        ax.axvline(1500, color="0.5", ls="--", lw=1.0, label="paper: plateau at ~1,500")
+        ax.set_title(label_of("mf_lstm_dqn", mode), fontsize=10)
+        ax.set_xlabel("training episode")
+        ax.set_ylabel(f"reward per robot (nats, {window}-episode mean)")
+        ax.legend(fontsize=7, ncol=2, title="robot (fixed starts)", title_fontsize=7)
+    first = rows.iloc[0]
+    fig.suptitle(
+        f"Per-robot reward during training, {int(first.n_robots)} robots, budget "
+        f"{first.budget_pct:g}% (cf. Fig. 4; mean of {rows['seed'].nunique()} seeds)",
+        fontsize=11,
     )
-    for ax, pct in zip(axes[0], budgets):
-        sub = table[table["budget_pct"] == pct]
-        for label, group in sub.groupby("label"):
-            group = group.sort_values("n_robots")
+    fig.tight_layout()
+    return fig, "convergence"
+
+
+def _comparison(rows: pd.DataFrame) -> tuple[plt.Figure, str]:
+    teams = team_table(rows)
+    table = seed_table(teams, ["label", "scenario", "n_robots"])
+    bounds = teams.groupby(["scenario", "n_robots"])["upper_bound"].mean().reset_index()
+    scenarios = sorted(teams["scenario"].unique(), key=lambda s: (s.startswith("team"), s))[::-1]
+    fig, axes = plt.subplots(1, len(scenarios), figsize=(5.6 * len(scenarios), 4.6), squeeze=False)
+    order = label_order(table["label"])
+    palette = dict(zip(order, sns.color_palette("colorblind", len(order))))
+    for ax, scenario in zip(axes[0], scenarios):
+        sub = table[table["scenario"] == scenario]
+        for i, label in enumerate(order):
+            group = sub[sub["label"] == label].sort_values("n_robots")
+            if group.empty:
+                continue
             ax.plot(
                 group["n_robots"],
                 group["objective"],
-                "o-",
+                marker=MARKERS[i % len(MARKERS)],
+                ls=LINESTYLES[i % len(LINESTYLES)],
                 color=palette[label],
                 label=label,
-                lw=1.5,
+                lw=1.4,
+                ms=5,
             )
             ax.fill_between(
                 group["n_robots"],
                 group["ci_low"],
                 group["ci_high"],
                 color=palette[label],
-                alpha=0.2,
+                alpha=0.15,
             )
-        b = bounds[bounds["budget_pct"] == pct].sort_values("n_robots")
+        b = bounds[bounds["scenario"] == scenario].sort_values("n_robots")
         ax.plot(b["n_robots"], b["upper_bound"], "k--", lw=1.2, label="certified upper bound")
-        ax.set_title(f"budget {pct:g}%")
+        ax.set_title(scenario)
         ax.set_xticks(sorted(sub["n_robots"].unique()))
         ax.set_xlabel("robots")
-        ax.set_ylabel("team objective (nats, IQM, 95% CI)")
-    axes[0][-1].legend(fontsize=8, loc="center left", bbox_to_anchor=(1.02, 0.5))
-    fig.suptitle("Team objective against the number of robots (cf. Fig. 5)", fontsize=11)
-    fig.tight_layout()
-    path = out / "comparison.png"
-    fig.savefig(path, dpi=110)
-    return [path]
-
-
-def _distribution(rows: pd.DataFrame, out: Path) -> list[Path]:
-    rows = rows.assign(label=_labels(rows))
-    per_robot = rows.groupby(["label", "seed", "robot"])["robot_return"].mean().reset_index()
-    fig, ax = plt.subplots(figsize=(7, 4.2))
-    sns.boxplot(data=rows, x="label", y="robot_return", ax=ax, color="0.85", fliersize=2)
-    sns.stripplot(
-        data=per_robot,
-        x="label",
-        y="robot_return",
-        ax=ax,
-        hue="robot",
-        palette="tab10",
-        size=5,
-        dodge=False,
+        ax.set_ylabel("team objective (nats)")
+    axes[0][-1].legend(fontsize=7, loc="center left", bbox_to_anchor=(1.02, 0.5))
+    fig.suptitle(
+        f"Team objective against the number of robots (cf. Fig. 5): mean over "
+        f"{int(table['seeds'].max())} seeds, {CI_LABEL}",
+        fontsize=11,
     )
-    ax.set_xlabel("")
-    ax.set_ylabel("reward per robot per episode (nats)")
+    fig.tight_layout()
+    return fig, "comparison"
+
+
+def within_episode_ratio(rows: pd.DataFrame) -> pd.DataFrame:
+    """Per label × seed × episode: max/min of the robots' rewards (inf when min ≤ 0)."""
+    rows = rows.assign(label=labels(rows))
+
+    def ratio(s: pd.Series) -> float:
+        return float(s.max() / s.min()) if s.min() > 0 else float("inf")
+
+    return (
+        rows.groupby(["label", "method", "obs_mode", "seed", "episode"], dropna=False)[
+            "robot_return"
+        ]
+        .agg(ratio)
+        .rename("max_over_min")
+        .reset_index()
+    )
+
+
+def _distribution(rows: pd.DataFrame) -> tuple[plt.Figure, str]:
+    rows = rows.assign(label=labels(rows))
+    order = label_order(rows["label"])
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
+    sns.boxplot(
+        data=rows, x="label", y="robot_return", order=order, ax=axes[0], color="0.85", fliersize=2
+    )
+    axes[0].set_xlabel("")
+    axes[0].set_ylabel("reward per robot per episode (nats)")
+    axes[0].set_title("reward of each robot in each episode", fontsize=10)
+    ratios = within_episode_ratio(rows)
+    finite = ratios[np.isfinite(ratios["max_over_min"])]
+    sns.boxplot(
+        data=finite, x="label", y="max_over_min", order=order, ax=axes[1], color="0.85", fliersize=2
+    )
+    axes[1].set_yscale("log")
+    axes[1].axhline(2.5, color="C0", ls="--", lw=1, label="paper: MF-LSTM-DQN up to 2.5×")
+    axes[1].axhline(6.0, color="C3", ls=":", lw=1, label="paper: SSPG up to 6×")
+    axes[1].set_xlabel("")
+    axes[1].set_ylabel("max / min of robots' rewards in an episode")
+    axes[1].set_title("within-episode spread among robots", fontsize=10)
+    axes[1].legend(fontsize=7)
+    for ax in axes:
+        _wrap_ticks(ax, order)
     first = rows.iloc[0]
-    ax.set_title(
-        f"Distribution of reward among {int(first.n_robots)} robots, budget {first.budget_pct:g}% "
-        "(cf. Fig. 6; dots: each robot's mean)",
-        fontsize=10,
+    fig.suptitle(
+        f"Distribution of reward among {int(first.n_robots)} robots, budget "
+        f"{first.budget_pct:g}%, random starts (cf. Fig. 6)",
+        fontsize=11,
     )
-    ax.legend(title="robot", fontsize=7, ncol=2)
     fig.tight_layout()
-    path = out / "distribution.png"
-    fig.savefig(path, dpi=110)
-    return [path]
+    return fig, "distribution"
 
 
-def _objective_bars(rows: pd.DataFrame, out: Path) -> list[Path]:
+def _wrap_ticks(ax: plt.Axes, order: list[str]) -> None:
+    """Category labels on two lines: the method, then its input."""
+    ax.set_xticks(range(len(order)))
+    ax.set_xticklabels([textwrap.fill(lab.replace(" (", "\n("), 16) for lab in order], fontsize=8)
+
+
+def _objective_bars(rows: pd.DataFrame) -> tuple[plt.Figure, str]:
     teams = team_table(rows)
-    table = iqm_table(teams, ["label"])
-    fig, ax = plt.subplots(figsize=(6, 3.6))
+    table = seed_table(teams, ["label"])
+    table = table.set_index("label").loc[label_order(table["label"])].reset_index()
+    fig, ax = plt.subplots(figsize=(7, 3.8))
     sns.barplot(data=table, x="label", y="objective", ax=ax, color="0.7")
     ax.errorbar(
         range(len(table)),
@@ -241,8 +417,8 @@ def _objective_bars(rows: pd.DataFrame, out: Path) -> list[Path]:
         color="k",
     )
     ax.set_xlabel("")
-    ax.set_ylabel("team objective (nats, IQM, 95% CI)")
+    _wrap_ticks(ax, list(table["label"]))
+    ax.set_ylabel("team objective (nats)")
+    ax.set_title(f"mean over seeds, {CI_LABEL}", fontsize=10)
     fig.tight_layout()
-    path = out / "objective.png"
-    fig.savefig(path, dpi=110)
-    return [path]
+    return fig, "objective"

@@ -52,12 +52,17 @@ def run_study(
     write_csv_atomic(rows, out / "rows.csv")
     meta = {
         "study": spec.name,
+        "check": spec.check,
         "figure": spec.figure,
         "claim": spec.claim,
         "scale": "quick" if quick else "paper",
         "seeds": seeds if seeds is not None else spec.scale(quick).get("seeds", 1),
         "cells": len(cells),
         "cells_run_now": len(todo),
+        "warnings": spec.warnings(quick, seeds),
+        "inputs": sorted(
+            {c["world"]["obs_mode"] for c in cells if c.get("train") or c["kind"] != "evaluate"}
+        ),
         "executor": executor,
         "workers": workers,
         "wall_seconds_this_run": time.perf_counter() - start,
@@ -75,9 +80,12 @@ def run_study(
         },
     }
     write_text_atomic(out / "meta.json", json.dumps(meta, indent=2, default=str))
+    from suite.study.claims import check_claim
     from suite.study.figures import make_figures
 
-    make_figures(spec, rows, out)
+    claims = check_claim(spec.check, rows)
+    write_text_atomic(out / "claims.json", json.dumps(claims, indent=2))
+    make_figures(spec.check, rows, out)
     if reports_dir is not None:
         from suite.report import build_report
 

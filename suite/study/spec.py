@@ -1,9 +1,12 @@
 """Study specs (``studies/NAME.toml``) and their expansion into cells.
 
-A spec names its ``kind`` (how a cell runs), a base ``[world]`` (EnvConfig fields) and two scales,
-``[paper]`` and ``[quick]``, each a table of sweep axes. A cell is one run: a full EnvConfig, a
-method, a seed and what to do; its key is a hash of all of it, so a finished cell is recognised
-whatever else changes in the sweep.
+A spec names its ``kind`` (how a cell runs), its ``check`` (which claim test of
+``suite.study.claims`` its rows get), a base ``[world]`` (EnvConfig fields), two scales, ``[paper]``
+and ``[quick]``, each a table of sweep axes (``obs_mode`` a list: the paper's input and ours side
+by side), and ``[hyperparameters.METHOD]`` tables of keyword arguments for a learner. A cell is one run: a full EnvConfig, a
+method, its full resolved hyperparameters (learners), a seed and what to do; its key is a hash of
+all of it, so a finished cell is recognised whatever else changes in the sweep, and changing one
+hyperparameter reruns that learner's cells only.
 """
 
 from __future__ import annotations
@@ -11,11 +14,12 @@ from __future__ import annotations
 import hashlib
 import json
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from suite.env import EnvConfig
+from suite.env.config import OBS_MODES, require_int
 from suite.methods import METHODS
 
 if sys.version_info >= (3, 11):
@@ -25,19 +29,25 @@ else:  # pragma: no cover
 
 STUDIES_DIR = Path(__file__).resolve().parents[2] / "studies"
 KINDS = ("evaluate", "convergence", "scaling")
+#: the claim checks of ``suite.study.claims`` a spec can name with ``check = "..."``
+CHECKS = ("uncertainty", "scaling", "convergence", "comparison", "distribution", "objectives")
+TOP_KEYS = {"kind", "check", "figure", "claim", "world", "paper", "quick", "hyperparameters"}
 SCALE_KEYS = {
     "seeds",
     "episodes",
     "methods",
     "robots",
     "budget_pct",
+    "budget",
+    "obs_mode",
     "train_episodes",
     "train_timesteps",
     "stages",
     "warmup_episodes",
     "timed_episodes",
-    "budget",
 }
+#: seeds below which a paper-scale run warns (intervals over fewer seeds are very wide)
+MIN_PAPER_SEEDS = 5
 
 
 @dataclass(frozen=True)
@@ -46,19 +56,36 @@ class StudySpec:
 
     name: str
     kind: str
+    check: str
     figure: str
     claim: str
     world: dict[str, Any]
     scales: dict[str, dict[str, Any]]
     path: Path
+    hyperparameters: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     def scale(self, quick: bool) -> dict[str, Any]:
         return self.scales["quick" if quick else "paper"]
+
+    def warnings(self, quick: bool, seeds: int | None = None) -> list[str]:
+        """What a reader of this run's numbers must be told (fewer than 5 seeds at paper scale)."""
+        n = int(seeds if seeds is not None else self.scale(quick).get("seeds", 1))
+        if not quick and n < MIN_PAPER_SEEDS:
+            return [
+                f"{self.name}: {n} seed{'s' if n != 1 else ''} at paper scale (fewer than "
+                f"{MIN_PAPER_SEEDS}): intervals over seeds are wide and most verdicts will be "
+                "inconclusive"
+            ]
+        return []
 
 
 def available_studies(directory: Path = STUDIES_DIR) -> list[str]:
     """Names of the studies with a spec file."""
     return sorted(p.stem for p in directory.glob("*.toml"))
+
+
+def _as_list(value: Any) -> list[Any]:
+    return list(value) if isinstance(value, (list, tuple)) else [value]
 
 
 def load_spec(name: str, directory: Path = STUDIES_DIR) -> StudySpec:
@@ -68,12 +95,26 @@ def load_spec(name: str, directory: Path = STUDIES_DIR) -> StudySpec:
         raise ValueError(
             f"study must be one of {available_studies(directory)} or 'all', got {name!r}"
         )
-    data = tomllib.loads(path.read_text())
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as err:
+        raise ValueError(f"{path}: not valid TOML ({err})") from None
+    unknown_top = set(data) - TOP_KEYS
+    if unknown_top:
+        raise ValueError(
+            f"{path.name}: unknown keys {sorted(unknown_top)}; allowed: {sorted(TOP_KEYS)}"
+        )
     kind = data.get("kind")
     if kind not in KINDS:
         raise ValueError(f"{path.name}: kind must be one of {KINDS}, got {kind!r}")
+    check = data.get("check")
+    if check not in CHECKS:
+        raise ValueError(f"{path.name}: check must be one of {CHECKS}, got {check!r}")
     world = dict(data.get("world", {}))
-    EnvConfig(**{k: v for k, v in world.items()})  # validates the base world
+    try:
+        EnvConfig(**world)  # validates the base world
+    except TypeError as err:
+        raise ValueError(f"{path.name}: [world] {err}") from None
     scales = {}
     for scale in ("paper", "quick"):
         table = dict(data.get(scale, {}))
@@ -87,15 +128,43 @@ def load_spec(name: str, directory: Path = STUDIES_DIR) -> StudySpec:
                 raise ValueError(
                     f"{path.name}: [{scale}] method must be one of {sorted(METHODS)}, got {method!r}"
                 )
+        for mode in _as_list(table.get("obs_mode", [])):
+            if mode not in OBS_MODES:
+                raise ValueError(
+                    f"{path.name}: [{scale}] obs_mode must be a list of {OBS_MODES}, got {mode!r}"
+                )
+        if "stages" in table:
+            others = [m for m in table.get("methods", []) if METHODS[m].learns]
+            if others != ["mf_lstm_dqn"]:
+                raise ValueError(
+                    f"{path.name}: [{scale}] stages (checkpoints of one training run) are for "
+                    f"mf_lstm_dqn as the only learner, got learners {others}"
+                )
         scales[scale] = table
+    hyper = dict(data.get("hyperparameters", {}))
+    for method, params in hyper.items():
+        if method not in METHODS or not METHODS[method].learns:
+            learners = sorted(m for m, c in METHODS.items() if c.learns)
+            raise ValueError(
+                f"{path.name}: [hyperparameters.{method}]: method must be a learner, one of {learners}"
+            )
+        allowed = getattr(METHODS[method], "hyperparameters", {})
+        if not isinstance(params, dict) or set(params) - set(allowed):
+            bad = sorted(set(params) - set(allowed)) if isinstance(params, dict) else params
+            raise ValueError(
+                f"{path.name}: [hyperparameters.{method}] has unknown keys {bad}; "
+                f"allowed: {sorted(allowed)}"
+            )
     return StudySpec(
         name=name,
         kind=kind,
+        check=check,
         figure=str(data.get("figure", "")),
         claim=str(data.get("claim", "")),
         world=world,
         scales=scales,
         path=path,
+        hyperparameters=hyper,
     )
 
 
@@ -104,64 +173,95 @@ def cell_key(cell: dict[str, Any]) -> str:
     return hashlib.sha256(json.dumps(cell, sort_keys=True).encode()).hexdigest()[:16]
 
 
+def resolved_hyperparameters(spec: StudySpec, method: str) -> dict[str, Any]:
+    """A learner's full hyperparameters in this study: its defaults with the spec's overrides."""
+    defaults = dict(getattr(METHODS[method], "hyperparameters", {}))
+    return {**defaults, **spec.hyperparameters.get(method, {})}
+
+
+def _settings(spec: StudySpec, scale: dict[str, Any]) -> list[dict[str, Any]]:
+    """The budget settings: each ``budget_pct`` (a team budget) and each ``budget`` (moves per
+    robot), or the base world's budget when neither is swept."""
+    out: list[dict[str, Any]] = []
+    for pct in _as_list(scale.get("budget_pct", [])):
+        out.append({"budget_pct": float(pct), "budget": None})
+    for moves in _as_list(scale.get("budget", [])):
+        if isinstance(moves, bool) or not isinstance(moves, int):
+            raise ValueError(f"budget must be a list of integers ≥ 1, got {moves!r}")
+        out.append({"budget": int(moves), "budget_pct": None})
+    return out or [{}]
+
+
 def expand(spec: StudySpec, quick: bool, seeds: int | None = None) -> list[dict[str, Any]]:
-    """The cells of a study at one scale (``seeds`` overrides the spec's seed count)."""
+    """The cells of a study at one scale (``seeds`` overrides the spec's seed count).
+
+    Learners get one cell per ``obs_mode`` of the sweep (the paper's input and ours side by side);
+    heuristics, which read no observation, one cell at the first ``obs_mode``.
+    """
     scale = spec.scale(quick)
-    n_seeds = int(seeds if seeds is not None else scale.get("seeds", 1))
-    if n_seeds < 1:
-        raise ValueError(f"seeds must be an integer ≥ 1, got {n_seeds}")
-    robots = scale.get("robots", [spec.world.get("n_robots", EnvConfig().n_robots)])
-    budgets = scale.get("budget_pct", [None])
+    n_seeds = seeds if seeds is not None else scale.get("seeds", 1)
+    require_int("seeds", n_seeds, 1)
+    robots = _as_list(scale.get("robots", [spec.world.get("n_robots", EnvConfig().n_robots)]))
+    modes = _as_list(scale.get("obs_mode", [spec.world.get("obs_mode", EnvConfig().obs_mode)]))
     cells = []
     for n in robots:
-        for pct in budgets:
-            world = dict(spec.world, n_robots=int(n))
-            if pct is not None:
-                world["budget_pct"], world["budget"] = float(pct), None
-            elif "budget" in scale:
-                world["budget"], world["budget_pct"] = int(scale["budget"]), None
-            config = EnvConfig(**world)  # validates every expanded world
-            for seed in range(n_seeds):
-                base = {
-                    "study": spec.name,
-                    "kind": spec.kind,
-                    "world": config.to_dict(),
-                    "seed": seed,
-                }
-                if spec.kind == "scaling":
-                    cells.append(
-                        base
-                        | {
-                            "method": "mf_lstm_dqn",
-                            "warmup_episodes": int(scale.get("warmup_episodes", 32)),
-                            "timed_episodes": int(scale.get("timed_episodes", 64)),
-                        }
-                    )
-                elif spec.kind == "convergence":
-                    cells.append(
-                        base
-                        | {"method": "mf_lstm_dqn", "train_episodes": int(scale["train_episodes"])}
-                    )
-                else:
-                    for method in scale.get("methods", []):
-                        for stage in _stages(scale, method):
-                            cells.append(
-                                base
-                                | {
-                                    "method": method,
-                                    "episodes": int(scale.get("episodes", 10)),
-                                    "train": stage,
-                                }
-                            )
+        for setting in _settings(spec, scale):
+            worlds = []
+            for mode in modes:
+                world = dict(spec.world, n_robots=n, obs_mode=mode, **setting)
+                try:
+                    worlds.append(EnvConfig(**world))  # validates every expanded world
+                except TypeError as err:
+                    raise ValueError(f"{spec.path.name}: {err}") from None
+            for seed in range(int(n_seeds)):
+                for config in worlds:
+                    cells += _cells_of(spec, scale, config, seed, first=config is worlds[0])
     return cells
 
 
-def _stages(scale: dict[str, Any], method: str) -> list[dict[str, Any] | None]:
-    """Training settings of a method's cells: None for heuristics, one per stage for learners."""
-    if not METHODS[method].learns:
-        return [None]
-    if "stages" in scale:  # e.g. the uncertainty study: early in training, and trained
-        return [{"episodes": int(e)} for e in scale["stages"]]
+def _cells_of(
+    spec: StudySpec, scale: dict[str, Any], config: EnvConfig, seed: int, first: bool
+) -> list[dict[str, Any]]:
+    base = {"study": spec.name, "kind": spec.kind, "world": config.to_dict(), "seed": seed}
+    if spec.kind == "scaling":
+        return [
+            base
+            | {
+                "method": "mf_lstm_dqn",
+                "hyperparameters": resolved_hyperparameters(spec, "mf_lstm_dqn"),
+                "warmup_episodes": int(scale.get("warmup_episodes", 32)),
+                "timed_episodes": int(scale.get("timed_episodes", 64)),
+            }
+        ]
+    if spec.kind == "convergence":
+        return [
+            base
+            | {
+                "method": "mf_lstm_dqn",
+                "hyperparameters": resolved_hyperparameters(spec, "mf_lstm_dqn"),
+                "train_episodes": int(scale["train_episodes"]),
+            }
+        ]
+    cells = []
+    for method in scale.get("methods", []):
+        learns = METHODS[method].learns
+        if not learns and not first:
+            continue  # a heuristic reads no observation: one cell, whatever the input
+        cell = base | {"method": method, "episodes": int(scale.get("episodes", 10))}
+        cell["train"] = _training(scale, method) if learns else None
+        if learns:
+            cell["hyperparameters"] = resolved_hyperparameters(spec, method)
+        cells.append(cell)
+    return cells
+
+
+def _training(scale: dict[str, Any], method: str) -> dict[str, Any]:
+    """How a learner's cell trains: episodes or robot-steps, and any checkpoints evaluated."""
+    if "stages" in scale:  # the uncertainty study: checkpoints of one training run
+        stages = sorted({int(e) for e in _as_list(scale["stages"])})
+        if stages[0] < 1:
+            raise ValueError(f"stages must be integers ≥ 1, got {scale['stages']!r}")
+        return {"episodes": stages[-1], "checkpoints": stages}
     if method == "mf_lstm_dqn" or "train_timesteps" not in scale:
-        return [{"episodes": int(scale.get("train_episodes", 200))}]
-    return [{"timesteps": int(scale["train_timesteps"])}]
+        return {"episodes": int(scale.get("train_episodes", 200))}
+    return {"timesteps": int(scale["train_timesteps"])}

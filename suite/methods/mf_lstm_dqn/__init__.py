@@ -118,8 +118,12 @@ class MFLSTMDQNMethod(SB3Learner):
         n_worlds: int | None = None,
         callback: EpisodeCallback | None = None,
         episodes: int | None = None,
+        checkpoints: tuple[int, ...] = (),
     ) -> MFLSTMDQNMethod:
-        """Train for ``episodes`` team episodes (or ⌈timesteps / (robots × budget)⌉) and save."""
+        """Train for ``episodes`` team episodes (or ⌈timesteps / (robots × budget)⌉) and save.
+
+        ``checkpoints``: episode counts at which the network is kept (``at_checkpoint``).
+        """
         unknown = set(hyperparameters or {}) - set(cls.hyperparameters)
         if unknown:
             raise ValueError(
@@ -139,7 +143,7 @@ class MFLSTMDQNMethod(SB3Learner):
             tensorboard_log=tb,
             **params,
         )
-        model.learn(episodes, callback=callback, progress_bar=progress_bar)
+        model.learn(episodes, callback=callback, progress_bar=progress_bar, checkpoints=checkpoints)
         info = {
             "method": cls.name,
             "world": config.to_dict(),
@@ -162,6 +166,10 @@ class MFLSTMDQNMethod(SB3Learner):
         if out_dir is not None:
             learner.save(out_dir)
         return learner
+
+    def at_checkpoint(self, episodes: int) -> MFLSTMDQNMethod:
+        """The same run's policy as it was at ``episodes`` training episodes (a kept checkpoint)."""
+        return type(self)(self.config, model=self.model.at_checkpoint(episodes), info=self.info)
 
     def save(self, out_dir: str | os.PathLike) -> Path:
         out = Path(out_dir)

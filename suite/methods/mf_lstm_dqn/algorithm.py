@@ -189,6 +189,7 @@ class MFLSTMDQN:
         self.num_timesteps = 0
         self.best_episode: dict[str, Any] | None = None
         self.episode_log: list[dict[str, Any]] = []
+        self.checkpoints: dict[int, dict[str, Any]] = {}
         self._logger: Logger | None = None
 
     # ------------------------------------------------------------------------------ acting
@@ -226,6 +227,17 @@ class MFLSTMDQN:
             actions = np.where(explore, self.rng.integers(0, N_ACTIONS, size=b), actions)
         return actions, (h.numpy(), c.numpy())
 
+    def at_checkpoint(self, episodes: int) -> MFLSTMDQN:
+        """A copy of this model acting with the network kept at ``episodes`` (see ``learn``)."""
+        if episodes not in self.checkpoints:
+            raise ValueError(
+                f"checkpoints: no network kept at episode {episodes}; kept: {sorted(self.checkpoints)}"
+            )
+        model = copy.copy(self)
+        model.q_net = copy.deepcopy(self.q_net)
+        model.q_net.load_state_dict(self.checkpoints[episodes])
+        return model
+
     def _epsilon(self, progress: float) -> float:
         p = self.params
         frac = (
@@ -242,9 +254,16 @@ class MFLSTMDQN:
         callback: EpisodeCallback | Sequence[EpisodeCallback] | None = None,
         progress_bar: bool = False,
         tb_log_name: str = "MFLSTMDQN",
+        checkpoints: Sequence[int] = (),
     ) -> MFLSTMDQN:
-        """Train for ``total_episodes`` team episodes (each of ``budget`` steps of every robot)."""
+        """Train for ``total_episodes`` team episodes (each of ``budget`` steps of every robot).
+
+        ``checkpoints``: episode counts N at which to keep a copy of the network, the one that
+        collected episode N (``self.checkpoints[N]``, a state dict; see ``at_checkpoint``).
+        """
         require_int("total_episodes", total_episodes, 1)
+        for e in checkpoints:
+            require_int("checkpoints", e, 1)
         callbacks = [] if callback is None else [callback] if callable(callback) else list(callback)
         p = self.params
         n_worlds = min(p["n_worlds"], int(total_episodes))
@@ -290,6 +309,8 @@ class MFLSTMDQN:
                     "epsilon": epsilon,
                 }
                 self.episode_log.append(info)
+                if self.num_episodes in checkpoints:
+                    self.checkpoints[self.num_episodes] = copy.deepcopy(self.q_net.state_dict())
                 if self.best_episode is None or team > self.best_episode["team_return"]:
                     self.best_episode = {
                         "episode": self.num_episodes,

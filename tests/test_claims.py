@@ -1,0 +1,377 @@
+"""Claim checks and figures on synthetic rows where the answer is known: each claim confirmed on
+data that satisfies it and refuted on data that violates it."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from suite.env import EnvConfig
+from suite.evaluate import config_columns
+from suite.study.claims import VERDICTS, check_claim, claims_table
+from suite.study.figures import (
+    label_order,
+    labels,
+    make_figures,
+    plateau_episode,
+    quadratic_share,
+    scenario_of,
+    seed_table,
+    team_table,
+)
+
+RNG = np.random.default_rng(0)
+
+
+def _verdicts(records, text):
+    got = [r["verdict"] for r in records if text in r["claim"]]
+    assert got, f"no record for {text!r}: {[r['claim'] for r in records]}"
+    return got
+
+
+def _check_records(records):
+    for r in records:
+        assert set(r) == {"claim", "statistic", "value", "threshold", "verdict", "detail"}
+        assert r["verdict"] in VERDICTS
+        json.dumps(r)  # JSON-ready
+    assert len(claims_table(records)) == len(records)
+
+
+# ---------------------------------------------------------------------------------- Fig. 2
+SMALL = EnvConfig(height=6, width=6, n_robots=2, budget=8, starts="fixed")
+
+
+def _walk(start, moves):
+    path = [list(start)]
+    for dr, dc in moves:
+        r, c = path[-1]
+        path.append([min(max(r + dr, 0), 5), min(max(c + dc, 0), 5)])
+    return path
+
+
+STAY = [[(0, 0)] * 8, [(0, 0)] * 8]  # two robots that never leave their start cells
+SWEEP = [[(0, 1)] * 5 + [(1, 0)] * 3, [(0, -1)] * 5 + [(-1, 0)] * 3]
+STARTS = [(0, 0), (5, 5)]
+
+
+def _uncertainty_rows(early_moves, trained_moves, mf_objective, sspg_objective, seeds=3):
+    rows = []
+    for mode in ("paper", "local"):
+        for seed in range(seeds):
+            for stage, moves in ((50, early_moves), (1500, trained_moves)):
+                for robot in range(2):
+                    rows.append(
+                        dict(
+                            method="mf_lstm_dqn",
+                            seed=seed,
+                            episode=0,
+                            robot=robot,
+                            train_episodes=stage,
+                            objective=mf_objective + 0.1 * seed if stage == 1500 else 1.0,
+                            team_return=0.0,
+                            robot_return=0.0,
+                            path=json.dumps(_walk(STARTS[robot], moves[robot])),
+                            **config_columns(SMALL.replace(obs_mode=mode)),
+                        )
+                    )
+    for seed in range(seeds):
+        for robot in range(2):
+            rows.append(
+                dict(
+                    method="sspg",
+                    seed=seed,
+                    episode=0,
+                    robot=robot,
+                    train_episodes=None,
+                    objective=sspg_objective + 0.2 * seed,
+                    team_return=0.0,
+                    robot_return=0.0,
+                    path=json.dumps(_walk(STARTS[robot], SWEEP[robot])),
+                    **config_columns(SMALL),
+                )
+            )
+    return pd.DataFrame(rows)
+
+
+def test_uncertainty_orders_stages_by_episodes_not_label_text():
+    # "after 1500 episodes" sorts before "after 50 episodes" as text: the check must not care
+    good = check_claim("uncertainty", _uncertainty_rows(STAY, SWEEP, 20.0, 20.0))
+    _check_records(good)
+    assert _verdicts(good, "leaves less residual uncertainty") == ["confirmed", "confirmed"]
+    first = good[0]
+    assert first["detail"]["input"] == "paper" and "(paper input)" in first["claim"]
+    assert first["detail"]["early_episodes"] == 50
+    assert first["detail"]["trained_episodes"] == 1500
+    assert first["detail"]["early_residual"] > first["detail"]["trained_residual"]
+    assert _verdicts(good, "comparable to SSPG") == ["confirmed", "confirmed"]
+    bad = check_claim("uncertainty", _uncertainty_rows(SWEEP, STAY, 5.0, 20.0))
+    assert _verdicts(bad, "leaves less residual uncertainty") == ["refuted", "refuted"]
+    assert _verdicts(bad, "comparable to SSPG") == ["refuted", "refuted"]
+
+
+# ---------------------------------------------------------------------------------- Fig. 3
+def _scaling_rows(f, seeds=3, noise=0.02):
+    rows = []
+    for mode in ("paper", "local"):
+        for n in (1, 2, 3, 5, 7, 10):
+            for seed in range(seeds):
+                y = f(n) * (1 + noise * RNG.standard_normal())
+                rows.append(
+                    dict(
+                        method="mf_lstm_dqn",
+                        obs_mode=mode,
+                        n_robots=n,
+                        seed=seed,
+                        seconds_per_episode=y,
+                    )
+                )
+    return pd.DataFrame(rows)
+
+
+def test_scaling_tells_a_line_from_a_parabola():
+    line = check_claim("scaling", _scaling_rows(lambda n: 0.004 + 0.0015 * n))
+    _check_records(line)
+    assert _verdicts(line, "grows linearly") == ["confirmed", "confirmed"]
+    parabola_rows = _scaling_rows(lambda n: 0.001 * n**2)
+    parabola = check_claim("scaling", parabola_rows)
+    assert _verdicts(parabola, "grows linearly") == ["refuted", "refuted"]
+    # the old test (R² of a line ≥ 0.95) passes this parabola: it could not tell
+    assert (
+        quadratic_share(parabola_rows["n_robots"], parabola_rows["seconds_per_episode"])["r2"]
+        > 0.94
+    )
+    few = check_claim("scaling", _scaling_rows(lambda n: 0.004 + 0.0015 * n, seeds=2))
+    assert _verdicts(few, "grows linearly") == ["inconclusive", "inconclusive"]
+
+
+def test_quadratic_share_is_zero_for_a_line_and_one_for_a_parabola():
+    x = np.repeat([1.0, 2, 3, 5, 7, 10], 3)
+    assert quadratic_share(x, 2 + 3 * x + 1e-9 * RNG.standard_normal(len(x)))["q"] == pytest.approx(
+        0, abs=1e-6
+    )
+    assert quadratic_share(x, 5 + x**2 + 1e-9 * RNG.standard_normal(len(x)))["q"] == pytest.approx(
+        1, abs=1e-6
+    )
+
+
+# ---------------------------------------------------------------------------------- Fig. 4
+def _convergence_rows(plateau_at, total=3000, shares=(1.0, 1.1, 1.2), seeds=3):
+    rows = []
+    for mode in ("paper", "local"):
+        for seed in range(seeds):
+            for e in range(1, total + 1):
+                level = 100.0 * min(1.0, 0.3 + 0.7 * e / plateau_at)
+                team = level * (1 + 0.02 * RNG.standard_normal())
+                for robot, share in enumerate(shares):
+                    rows.append(
+                        dict(
+                            method="mf_lstm_dqn",
+                            obs_mode=mode,
+                            seed=seed,
+                            episode=e,
+                            robot=robot,
+                            team_return=team,
+                            robot_return=team * share / sum(shares),
+                            epsilon=max(0.05, 1 - e / (0.3 * total)),
+                            n_robots=len(shares),
+                            budget_pct=40.0,
+                        )
+                    )
+    return pd.DataFrame(rows)
+
+
+def test_plateau_episode_locates_the_knee():
+    x = np.r_[np.linspace(0, 100, 800), np.full(2200, 100.0)]
+    assert 700 <= plateau_episode(x, 100) <= 850
+    assert plateau_episode(np.full(100, 3.0), 5) == 1
+
+
+def test_convergence_confirms_an_early_plateau_and_refutes_a_late_one():
+    good = check_claim("convergence", _convergence_rows(plateau_at=1000))
+    _check_records(good)
+    assert _verdicts(good, "reaches a plateau") == ["confirmed", "confirmed"]
+    assert _verdicts(good, "differ by up to 50%") == ["confirmed", "confirmed"]
+    late = check_claim("convergence", _convergence_rows(plateau_at=2600, shares=(1.0, 1.5, 2.5)))
+    assert _verdicts(late, "reaches a plateau") == ["refuted", "refuted"]
+    assert _verdicts(late, "differ by up to 50%") == ["refuted", "refuted"]
+    short = check_claim("convergence", _convergence_rows(plateau_at=150, total=400))
+    assert _verdicts(short, "reaches a plateau") == ["inconclusive", "inconclusive"]
+
+
+# ---------------------------------------------------------------------------------- Fig. 5
+def _team_rows(objective, seeds=5, robots=(3, 5, 7)):
+    """objective(method, mode, scenario, n, seed) → one team per (…, episode)."""
+    rows = []
+    for scenario in ("pct", "moves"):
+        for n in robots:
+            for method, mode in (
+                ("rw", "paper"),
+                ("sspg", "paper"),
+                ("mf_lstm_dqn", "paper"),
+                ("mf_lstm_dqn", "local"),
+            ):
+                for seed in range(seeds):
+                    for episode in range(2):
+                        value = objective(method, mode, scenario, n) + RNG.normal(0, 1.0)
+                        rows.append(
+                            dict(
+                                method=method,
+                                obs_mode=mode,
+                                n_robots=n,
+                                budget_pct=40.0 if scenario == "pct" else np.nan,
+                                budget_moves=15,
+                                seed=seed,
+                                episode=episode,
+                                robot=0,
+                                objective=value,
+                                team_return=value,
+                                upper_bound=500.0,
+                                train_episodes=200 if method == "mf_lstm_dqn" else None,
+                            )
+                        )
+    return pd.DataFrame(rows)
+
+
+def test_comparison_both_ways():
+    def winning(method, mode, scenario, n):
+        base = {"rw": 50.0, "sspg": 90.0, "mf_lstm_dqn": 110.0}[method]
+        return base + (10 * n if scenario == "moves" else -2 * n)
+
+    good = check_claim("comparison", _team_rows(winning))
+    _check_records(good)
+    assert set(_verdicts(good, "outperforms RW (")) == {"confirmed"}
+    assert set(_verdicts(good, "outperforms SSPG (")) == {"confirmed"}
+    assert _verdicts(good, "outperforms SSPG for more than three robots") == ["confirmed"] * 2
+    assert all(r["detail"]["n_robots"] > 3 for r in good if "robots)" in r["claim"])
+    assert good[0]["detail"]["input"] == "paper"  # the paper's input first
+    assert set(_verdicts(good, "more team reward (15 moves per robot)")) == {"confirmed"}
+    assert set(_verdicts(good, "more team reward (team budget 40%)")) == {"refuted"}
+    pois = [
+        r["detail"]["probability_of_improvement"] for r in good if "outperforms RW (" in r["claim"]
+    ]
+    assert min(pois) > 0.9
+
+    def losing(method, mode, scenario, n):
+        return {"rw": 100.0, "sspg": 120.0, "mf_lstm_dqn": 60.0}[method]
+
+    bad = check_claim("comparison", _team_rows(losing))
+    assert set(_verdicts(bad, "outperforms RW (")) == {"refuted"}
+    assert _verdicts(bad, "outperforms SSPG for more than three robots") == ["refuted"] * 2
+
+    def tied(method, mode, scenario, n):
+        return 80.0
+
+    even = check_claim("comparison", _team_rows(tied, seeds=3))
+    assert "inconclusive" in _verdicts(even, "outperforms SSPG (")
+
+
+# ---------------------------------------------------------------------------------- Fig. 6
+def _distribution_rows(mf_spread, sspg_spread, seeds=5, episodes=6, n=7):
+    rows = []
+    for method, mode, spread in (
+        ("mf_lstm_dqn", "paper", mf_spread),
+        ("mf_lstm_dqn", "local", mf_spread),
+        ("sspg", "paper", sspg_spread),
+        ("rw", "paper", 3.0),
+    ):
+        for seed in range(seeds):
+            for episode in range(episodes):
+                jitter = 1 + 0.05 * RNG.standard_normal()
+                values = np.linspace(1.0, spread * jitter, n)
+                for robot, value in enumerate(RNG.permutation(values)):
+                    rows.append(
+                        dict(
+                            method=method,
+                            obs_mode=mode,
+                            seed=seed,
+                            episode=episode,
+                            robot=robot,
+                            robot_return=value,
+                            n_robots=n,
+                            budget_pct=50.0,
+                            train_episodes=200 if method == "mf_lstm_dqn" else None,
+                        )
+                    )
+    return pd.DataFrame(rows)
+
+
+def test_distribution_both_ways():
+    good = check_claim("distribution", _distribution_rows(mf_spread=1.8, sspg_spread=4.0))
+    _check_records(good)
+    assert _verdicts(good, "vary by at most 2.5×") == ["confirmed", "confirmed"]
+    assert _verdicts(good, "more evenly") == ["confirmed", "confirmed"]
+    assert _verdicts(good, "up to 6×") == ["confirmed"]
+    assert good[0]["value"] == pytest.approx(1.8, rel=0.05)
+    bad = check_claim("distribution", _distribution_rows(mf_spread=5.0, sspg_spread=9.0))
+    assert _verdicts(bad, "vary by at most 2.5×") == ["refuted", "refuted"]
+    assert _verdicts(bad, "up to 6×") == ["refuted"]
+    worse = check_claim("distribution", _distribution_rows(mf_spread=5.0, sspg_spread=2.0))
+    assert _verdicts(worse, "more evenly") == ["refuted", "refuted"]
+
+
+# --------------------------------------------------------------------------- other studies
+def test_objectives_learners_against_rw():
+    def f(method, mode, scenario, n):
+        return {"rw": 50.0, "sspg": 90.0}.get(method, 70.0 if mode == "paper" else 40.0)
+
+    rows = _team_rows(f, robots=(3,))
+    rows = rows[rows["budget_pct"].notna()]
+    records = check_claim("objectives", rows)
+    _check_records(records)
+    assert _verdicts(records, "SSPG collects more than RW") == ["confirmed"]
+    assert _verdicts(records, "(paper input) collects more") == ["confirmed"]
+    assert _verdicts(records, "(with uncertainty patches) collects more") == ["refuted"]
+    with pytest.raises(ValueError, match="check must be one of"):
+        check_claim("nope", rows)
+
+
+# ---------------------------------------------------------------------------------- figures
+def test_labels_name_the_input_and_order_paper_first():
+    rows = pd.DataFrame(
+        dict(
+            method=["mf_lstm_dqn", "mf_lstm_dqn", "sspg", "ppo", "mf_lstm_dqn"],
+            obs_mode=["local", "paper", "paper", "paper", "paper"],
+            train_episodes=[200, 200, None, None, 50],
+        )
+    )
+    got = list(labels(rows))
+    assert got[0] == "MF-LSTM-DQN (with uncertainty patches)"
+    assert got[1] == "MF-LSTM-DQN (paper input) after 200 episodes"
+    assert got[2] == "SSPG" and got[3] == "PPO (paper input)"
+    assert got[4] == "MF-LSTM-DQN (paper input) after 50 episodes"
+    order = label_order(got)
+    assert order.index("PPO (paper input)") < order.index("MF-LSTM-DQN (with uncertainty patches)")
+    assert order[-1] == "SSPG"
+    assert scenario_of(pd.Series(dict(budget_pct=40.0, budget_moves=21))) == "team budget 40%"
+    assert scenario_of(pd.Series(dict(budget_pct=np.nan, budget_moves=20))) == "20 moves per robot"
+
+
+def test_seed_table_is_the_mean_over_seed_means_with_halls_interval():
+    from suite.stats import mean_ci
+
+    teams = team_table(_team_rows(lambda *a: 10.0, seeds=4, robots=(3,)))
+    table = seed_table(teams, ["label", "scenario", "n_robots"])
+    row = table[(table["label"] == "SSPG") & (table["scenario"] == "team budget 40%")].iloc[0]
+    sub = teams[(teams["label"] == "SSPG") & (teams["scenario"] == "team budget 40%")]
+    want = mean_ci(sub.groupby("seed")["objective"].mean().to_numpy())
+    assert (row["objective"], row["ci_low"], row["ci_high"]) == pytest.approx(want)
+    assert row["seeds"] == 4
+    assert teams.loc[teams["method"] == "sspg", "obs_mode"].isna().all()  # a heuristic has no input
+
+
+@pytest.mark.parametrize(
+    "check, rows",
+    [
+        ("uncertainty", lambda: _uncertainty_rows(STAY, SWEEP, 20.0, 20.0)),
+        ("scaling", lambda: _scaling_rows(lambda n: 0.004 + 0.0015 * n)),
+        ("convergence", lambda: _convergence_rows(plateau_at=300, total=600, seeds=2)),
+        ("comparison", lambda: _team_rows(lambda *a: 10.0, seeds=3)),
+        ("distribution", lambda: _distribution_rows(1.8, 4.0, seeds=2)),
+        ("objectives", lambda: _team_rows(lambda *a: 10.0, seeds=3, robots=(3,))),
+    ],
+)
+def test_every_figure_is_drawn_as_png_and_pdf(check, rows, tmp_path):
+    paths = make_figures(check, rows(), tmp_path)
+    assert len(paths) == 1 and paths[0].stat().st_size > 10_000
+    assert paths[0].with_suffix(".pdf").stat().st_size > 5_000

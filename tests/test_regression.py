@@ -77,6 +77,7 @@ def test_learners_reach_their_floor(first, baseline):
         got = now["learners"][key]["mean"]
         assert got >= record["floor"], f"{key}: {got:.3f} < floor {record['floor']:.3f}"
         assert record["mean"] > rw  # the baseline itself is a learner that learned
+        assert record["floor"] > rw  # a learner that falls to RW fails
 
 
 def test_floor_false_alarm_rate_is_at_most_one_percent_across_learners():

@@ -194,3 +194,96 @@ def test_local_pool_and_ray_give_identical_rows(studies, tmp_path):
     cols = [c for c in frames[0].columns if c not in WALL]
     assert frames[0][cols].equals(frames[1][cols])
     assert frames[0][cols].equals(frames[2][cols])
+
+
+LEARNING = (
+    TINY.replace('methods = ["rw", "sspg"]', 'methods = ["rw", "mf_lstm_dqn"]').replace(
+        "episodes = 2", 'episodes = 1\nobs_mode = ["paper", "local"]\ntrain_episodes = 20'
+    )
+    + "\n[hyperparameters.mf_lstm_dqn]\nbatch_size = 4\nlearning_starts = 4\n"
+)
+
+
+def test_inputs_are_swept_for_learners_and_heuristics_run_once(tmp_path):
+    (tmp_path / "learn.toml").write_text(LEARNING)
+    cells = expand(load_spec("learn", tmp_path), quick=True)
+    learners = [c for c in cells if c["method"] == "mf_lstm_dqn"]
+    assert sorted(c["world"]["obs_mode"] for c in learners) == ["local", "local", "paper", "paper"]
+    assert len([c for c in cells if c["method"] == "rw"]) == 2  # once per seed, not per input
+    hyper = learners[0]["hyperparameters"]
+    assert hyper["batch_size"] == 4 and hyper["learning_rate"] == 1e-3  # full, resolved
+    assert "hyperparameters" not in next(c for c in cells if c["method"] == "rw")
+
+
+def test_a_hyperparameter_change_reruns_that_learners_cells_only(tmp_path):
+    folder = tmp_path / "studies"
+    folder.mkdir()
+    (folder / "learn.toml").write_text(LEARNING)
+    kwargs = dict(quick=True, results_dir=tmp_path / "r", reports_dir=None, progress=False)
+    out = run_study("learn", spec=load_spec("learn", folder), **kwargs)
+    assert json.loads((out / "meta.json").read_text())["cells_run_now"] == 6
+    rows = pd.read_csv(out / "rows.csv")
+    assert set(rows.loc[rows["method"] == "mf_lstm_dqn", "obs_mode"]) == {"paper", "local"}
+    claims = json.loads((out / "claims.json").read_text())
+    assert claims and {"claim", "statistic", "value", "threshold", "verdict", "detail"} == set(
+        claims[0]
+    )
+    (folder / "learn.toml").write_text(LEARNING.replace("batch_size = 4", "batch_size = 8"))
+    out = run_study("learn", spec=load_spec("learn", folder), **kwargs)
+    assert json.loads((out / "meta.json").read_text())["cells_run_now"] == 4  # the learner's
+
+
+def test_spec_errors_for_checks_hyperparameters_and_inputs(tmp_path):
+    for text, message in [
+        (TINY.replace('check = "objectives"\n', ""), "check must be one of"),
+        (TINY.replace('check = "objectives"', 'check = "magic"'), "check must be one of"),
+        (LEARNING.replace("batch_size = 4", "batch_sise = 4"), r"unknown keys \['batch_sise'\]"),
+        (TINY + "\n[hyperparameters.rw]\nx = 1\n", "method must be a learner"),
+        (TINY.replace("episodes = 2", 'episodes = 2\nobs_mode = ["papr"]', 1), "obs_mode must be"),
+        (
+            TINY.replace('kind = "evaluate"', 'kind = "evaluate"\nquik = 1'),
+            r"unknown keys \['quik'\]",
+        ),
+        (TINY.replace("height = 6", "heigth = 6"), r"\[world\]"),
+    ]:
+        (tmp_path / "bad.toml").write_text(text)
+        with pytest.raises(ValueError, match=message):
+            load_spec("bad", tmp_path)
+
+
+def test_paper_scale_with_few_seeds_warns(studies, tmp_path, capsys):
+    spec = load_spec("tiny", studies)
+    assert spec.warnings(quick=True) == []
+    assert "fewer than 5" in spec.warnings(quick=False)[0]
+    assert spec.warnings(quick=False, seeds=5) == []
+    study_main(
+        [
+            "tiny",
+            "--studies",
+            str(studies),
+            "--results",
+            str(tmp_path / "r"),
+            "--no-report",
+            "--no-progress",
+        ]
+    )
+    assert "warning: tiny: 2 seeds at paper scale" in capsys.readouterr().err
+    meta = json.loads((tmp_path / "r" / "tiny" / "meta.json").read_text())
+    assert meta["warnings"] and "fewer than 5" in meta["warnings"][0]
+
+
+@pytest.mark.parametrize("method", ["dqn", "recurrent_ppo"])
+def test_a_cell_is_not_changed_by_running_it(tmp_path, method):
+    """SB3 adds entries to policy_kwargs in place: the cell (and its key) must not see them."""
+    import copy
+
+    from suite.study.cells import run_cell
+    from suite.study.spec import cell_key
+
+    text = TINY.replace('methods = ["rw", "sspg"]', f'methods = ["{method}"]\ntrain_timesteps = 64')
+    (tmp_path / "one.toml").write_text(text)
+    cell = expand(load_spec("one", tmp_path), quick=True)[0]
+    before = copy.deepcopy(cell)
+    key, rows, _ = run_cell(cell)
+    assert cell == before and key == cell_key(before)
+    assert (rows["cell"] == key).all()

@@ -7,6 +7,7 @@ robot's observation plus its mean action, threading LSTM states and episode star
 
 from __future__ import annotations
 
+import copy
 import json
 import os
 import tempfile
@@ -114,7 +115,8 @@ class SB3Learner(Method):
     ) -> SB3Learner:
         """Train for ``timesteps`` robot-steps (SB3's count) and, with ``out_dir``, save there."""
         require_int("timesteps", timesteps, 1)
-        params = {**cls.hyperparameters, **(hyperparameters or {})}
+        # a deep copy: SB3 adds entries to policy_kwargs in place
+        params = copy.deepcopy({**cls.hyperparameters, **(hyperparameters or {})})
         unknown = set(hyperparameters or {}) - set(cls.hyperparameters)
         if unknown:
             raise ValueError(

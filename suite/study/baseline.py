@@ -54,7 +54,8 @@ def baseline_from_rows(rows: pd.DataFrame) -> dict[str, Any]:
     teams = (
         rows.groupby(["method", "obs_mode", "seed", "episode"])["objective"].first().reset_index()
     )
-    heuristics, learners = {}, {}
+    heuristics: dict[str, dict[str, float]] = {}
+    learners: dict[str, dict[str, Any]] = {}
     for (method, mode), group in teams.groupby(["method", "obs_mode"]):
         if METHODS[method].learns:
             per_seed = group.groupby("seed")["objective"].mean()
@@ -110,12 +111,15 @@ def diff(old: dict[str, Any] | None, new: dict[str, Any]) -> list[str]:
     lines = []
     for method, values in new["heuristics"].items():
         before = old.get("heuristics", {}).get(method, {})
-        moved = [k for k, v in values.items() if k not in before or abs(before[k] - v) > 1e-9]
+        moved = [k for k, v in values.items() if k in before and abs(before[k] - v) > 1e-9]
+        added = [k for k in values if k not in before]
         if moved:
-            worst = max(abs(before.get(k, np.nan) - values[k]) for k in moved)
+            worst = max(abs(before[k] - values[k]) for k in moved)
             lines.append(
                 f"{method}: {len(moved)} of {len(values)} episodes moved (largest {worst:.3g} nats)"
             )
+        if added:
+            lines.append(f"{method}: {len(added)} episodes new")
     for method, record in new["learners"].items():
         before = old.get("learners", {}).get(method)
         if before is None:

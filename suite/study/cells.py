@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import copy
 import json
 import time
+from collections.abc import Sequence
 from typing import Any
 
 import pandas as pd
@@ -20,6 +22,7 @@ def run_cell(cell: dict[str, Any]) -> tuple[str, pd.DataFrame, float]:
     from suite.threads import limit_threads
 
     limit_threads()
+    key = cell_key(cell)  # before any work: nothing a run does can change it
     start = time.perf_counter()
     config = EnvConfig.from_dict(cell["world"])
     kind = cell["kind"]
@@ -31,7 +34,6 @@ def run_cell(cell: dict[str, Any]) -> tuple[str, pd.DataFrame, float]:
         rows = _scaling_cell(cell, config)
     else:
         raise ValueError(f"kind must be evaluate, convergence or scaling, got {kind!r}")
-    key = cell_key(cell)
     rows.insert(0, "cell", key)
     rows.insert(0, "study", cell["study"])
     return key, rows, time.perf_counter() - start
@@ -45,10 +47,11 @@ def _evaluate_cell(cell: dict[str, Any], config: EnvConfig) -> pd.DataFrame:
             evaluate(config, method, int(cell["episodes"]), seed, extra=extra), config
         )
     assert train is not None
-    hyper = cell.get("hyperparameters") or {}
+    hyper = copy.deepcopy(cell.get("hyperparameters") or {})  # SB3 edits policy_kwargs in place
     per_episode = config.n_robots * config.budget_moves
     cls: Any = METHODS[method]
     start = time.perf_counter()
+    stages: Sequence[tuple[int | None, int]]
     if method == "mf_lstm_dqn":
         episodes = int(train["episodes"])
         checkpoints = tuple(int(e) for e in train.get("checkpoints", []) if int(e) < episodes)
@@ -107,7 +110,7 @@ def _convergence_cell(cell: dict[str, Any], config: EnvConfig) -> pd.DataFrame:
         episodes * config.n_robots * config.budget_moves,
         seed=int(cell["seed"]),
         episodes=episodes,
-        hyperparameters=cell.get("hyperparameters") or {},
+        hyperparameters=copy.deepcopy(cell.get("hyperparameters") or {}),
         callback=log.append,
     )
     columns = config_columns(config)

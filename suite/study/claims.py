@@ -124,7 +124,7 @@ def _learner_modes(rows: pd.DataFrame, method: str = "mf_lstm_dqn") -> list[str]
     return [m for m in INPUT_ORDER if m in present]
 
 
-def _ci(values: np.ndarray) -> dict[str, float]:
+def _ci(values: np.ndarray) -> dict[str, Any]:
     point, low, high = mean_ci(np.asarray(values, float))
     return {"mean": point, "ci_low": low, "ci_high": high, "interval": CI_LABEL}
 

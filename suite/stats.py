@@ -124,6 +124,16 @@ def coverage(
     return float(np.mean((lo <= truth) & (truth <= hi)))
 
 
+def one_sided_misses(
+    seeds: int, distribution: str, runs: int = 20000, seed: int = 0
+) -> tuple[float, float]:
+    """(P(truth < low), P(truth > high)) of Hall's 95% interval: a verdict confirms on one end of
+    the interval, so its false-confirmation rate is the miss rate on that side (2.5% nominal)."""
+    draw, truth = COVERAGE_DISTRIBUTIONS[distribution]
+    lo, hi = _hall(draw(np.random.default_rng(seed), (runs, seeds)), 0.95)
+    return float(np.mean(truth < lo)), float(np.mean(truth > hi))
+
+
 def coverage_table(seed_counts: tuple[int, ...] = (3, 5, 10), runs: int = 20000) -> list[dict]:
     """Coverage of the three intervals at each seed count and distribution (for the docs)."""
     return [

@@ -187,16 +187,42 @@ def test_plateau_episode_locates_the_knee():
     assert plateau_episode(np.full(100, 3.0), 5) == 1
 
 
+def test_plateau_episode_is_not_pushed_late_by_noise():
+    """20% episode-to-episode noise on a curve flat from episode 900: a fixed ±5% band around the
+    final level would put the plateau past 2,000 in most runs; the band widened to the noise does
+    not, and a late plateau is still seen as late."""
+    rng = np.random.default_rng(1)
+    ramp = lambda knee: np.minimum(1, 0.3 + 0.7 * np.arange(1, 3001) / knee) * 100  # noqa: E731
+    early = [
+        plateau_episode(ramp(900) * (1 + 0.2 * rng.standard_normal(3000)), 100) for _ in range(40)
+    ]
+    assert np.median(early) < 1100 and np.mean(np.array(early) > 2000) <= 0.1
+    late = [
+        plateau_episode(ramp(2600) * (1 + 0.2 * rng.standard_normal(3000)), 100) for _ in range(10)
+    ]
+    assert min(late) > 2000
+
+
+def test_convergence_with_a_constant_epsilon_does_not_crash():
+    rows = _convergence_rows(plateau_at=300, total=600, seeds=2).assign(epsilon=0.05)
+    records = check_claim("convergence", rows)
+    assert all(
+        r["detail"].get("exploration_ends_at_episode", 0) == 0
+        for r in records
+        if "plateau by" in r["claim"]
+    )
+
+
 def test_convergence_confirms_an_early_plateau_and_refutes_a_late_one():
     good = check_claim("convergence", _convergence_rows(plateau_at=1000))
     _check_records(good)
-    assert _verdicts(good, "reaches a plateau") == ["confirmed", "confirmed"]
+    assert _verdicts(good, "reaches a plateau by") == ["confirmed", "confirmed"]
     assert _verdicts(good, "differ by up to 50%") == ["confirmed", "confirmed"]
     late = check_claim("convergence", _convergence_rows(plateau_at=2600, shares=(1.0, 1.5, 2.5)))
-    assert _verdicts(late, "reaches a plateau") == ["refuted", "refuted"]
+    assert _verdicts(late, "reaches a plateau by") == ["refuted", "refuted"]
     assert _verdicts(late, "differ by up to 50%") == ["refuted", "refuted"]
     short = check_claim("convergence", _convergence_rows(plateau_at=150, total=400))
-    assert _verdicts(short, "reaches a plateau") == ["inconclusive", "inconclusive"]
+    assert _verdicts(short, "reaches a plateau by") == ["inconclusive", "inconclusive"]
 
 
 # ---------------------------------------------------------------------------------- Fig. 5

@@ -60,6 +60,19 @@ def test_study_interval_covers_at_least_92_percent(seeds, distribution):
     assert coverage(seeds, distribution, "bootstrap", runs=4000, seed=seeds) < 0.91
 
 
+@pytest.mark.parametrize("seeds", [3, 5, 10])
+def test_one_sided_miss_rates_of_the_study_interval(seeds):
+    """Verdicts confirm on one end of the interval: each end misses at most 7% of the time on the
+    skewed scores (about 2.5% on normal ones), the rate quoted in the README."""
+    from suite.stats import one_sided_misses
+
+    for distribution in HONEST:
+        below, above = one_sided_misses(seeds, distribution, runs=40000, seed=seeds)
+        assert below <= 0.07 and above <= 0.07, (distribution, below, above)
+    below, above = one_sided_misses(seeds, "normal", runs=40000, seed=seeds)
+    assert below == pytest.approx(0.025, abs=0.006) and above == pytest.approx(0.025, abs=0.006)
+
+
 def test_mean_ci_is_students_t_on_symmetric_data_and_wider_on_the_skewed_side():
     from suite.stats import mean_ci
 

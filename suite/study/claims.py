@@ -28,6 +28,7 @@ from suite.study.figures import (
     label_of,
     label_order,
     learns,
+    plateau_band,
     plateau_episode,
     quadratic_share,
     seed_table,
@@ -258,11 +259,13 @@ def _convergence(rows: pd.DataFrame) -> list[dict[str, Any]]:
     for mode in _learner_modes(rows):
         sub = rows[rows["obs_mode"] == mode]
         label = label_of("mf_lstm_dqn", mode)
-        plateaus, spreads = [], []
+        plateaus, spreads, bands = [], [], []
         for _, seed_rows in sub.groupby("seed"):
             teams = seed_rows.groupby("episode")["team_return"].first().sort_index()
             p = plateau_episode(teams.to_numpy(), window)
             plateaus.append(p)
+            final = teams.to_numpy()[len(teams) - max(1, len(teams) // 10) :].mean()
+            bands.append(plateau_band(teams.to_numpy(), window) / abs(final))
             after = seed_rows[seed_rows["episode"] >= p]
             robots = after.groupby("robot")["robot_return"].mean()
             spreads.append(robots.max() / robots.min() if robots.min() > 0 else np.inf)
@@ -274,18 +277,23 @@ def _convergence(rows: pd.DataFrame) -> list[dict[str, Any]]:
         else:
             verdict = "inconclusive"
         eps = sub["epsilon"].to_numpy() if "epsilon" in sub else np.array([])
-        explored = int(sub.loc[sub["epsilon"] > eps.min(), "episode"].max()) if len(eps) else 0
+        exploring = (
+            sub.loc[sub["epsilon"] > eps.min(), "episode"] if len(eps) else sub["episode"][:0]
+        )
+        explored = int(exploring.max()) if len(exploring) else 0  # 0: ε never decayed
         out.append(
             record(
-                f"{label}'s team reward reaches a plateau at about "
+                f"{label}'s team reward reaches a plateau by about "
                 f"{PAPER['plateau_episode']:,} episodes",
                 f"plateau episode: the first after which the {window}-episode mean team return "
-                "stays within 5% of its final level (mean over seeds)",
+                "stays within 5% of its final level (or 4 standard errors of that mean, if wider; "
+                "mean over seeds)",
                 ci["mean"],
                 PLATEAU_LIMIT,
                 verdict,
                 input=mode,
                 plateau_by_seed=plateaus,
+                band_by_seed=bands,
                 trained_episodes=total,
                 exploration_ends_at_episode=explored,
                 window=window,
@@ -434,9 +442,9 @@ def _slope_ci(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
 # ------------------------------------------------------------------------------------ Fig. 6
 def _distribution(rows: pd.DataFrame) -> list[dict[str, Any]]:
     ratios = within_episode_ratio(rows)
-    medians = ratios.groupby(["label", "method", "obs_mode", "seed"], dropna=False)[
-        "max_over_min"
-    ].median()
+    by_seed = ratios.groupby(["label", "method", "obs_mode", "seed"], dropna=False)["max_over_min"]
+    p90 = by_seed.quantile(0.9)
+    medians = by_seed.median()
     medians = medians.reset_index()
     out = []
 
@@ -468,6 +476,9 @@ def _distribution(rows: pd.DataFrame) -> list[dict[str, Any]]:
                 verdict_of(ci["ci_low"], ci["ci_high"], PAPER["mf_ratio"], above=False),
                 input=mode,
                 by_seed=sub["max_over_min"].tolist(),
+                p90_by_seed=[
+                    float(p90[k]) for k in p90.index if k[1] == "mf_lstm_dqn" and k[2] == mode
+                ],
                 **{k: v for k, v in ci.items() if k != "mean"},
             )
         )
@@ -496,6 +507,7 @@ def _distribution(rows: pd.DataFrame) -> list[dict[str, Any]]:
                 PAPER["sspg_ratio"],
                 verdict_of(ci["ci_low"], ci["ci_high"], PAPER["sspg_ratio"], above=False),
                 by_seed=sspg.tolist(),
+                p90_by_seed=[float(p90[k]) for k in p90.index if k[1] == "sspg"],
                 **{k: v for k, v in ci.items() if k != "mean"},
             )
         )

@@ -245,14 +245,25 @@ def smoothing_window(episodes: int) -> int:
     return max(5, int(episodes // 30))
 
 
+def plateau_band(team_returns: np.ndarray, window: int, tolerance: float = 0.05) -> float:
+    """Half-width of the plateau band: ``tolerance`` of the final level, widened to four standard
+    errors of a ``window``-episode mean where episodes are noisier than that (so noise alone does
+    not push the plateau late)."""
+    x = np.asarray(team_returns, float)
+    tail = x[len(x) - max(1, len(x) // 10) :]
+    noise = 4 * tail.std(ddof=1) / np.sqrt(window) if len(tail) > 1 else 0.0
+    return float(max(tolerance * abs(tail.mean()), noise))
+
+
 def plateau_episode(team_returns: np.ndarray, window: int, tolerance: float = 0.05) -> int:
     """The first episode (1-based) after which the ``window``-episode rolling mean of the team
-    return stays within ``tolerance`` of its final level (the mean of the last 10% of episodes)."""
+    return stays within the plateau band (``plateau_band``) of its final level, the mean of the
+    last 10% of episodes."""
     x = np.asarray(team_returns, float)
     n = len(x)
     final = x[n - max(1, n // 10) :].mean()
     smooth = pd.Series(x).rolling(window, min_periods=1).mean().to_numpy()
-    outside = np.abs(smooth - final) > tolerance * abs(final)
+    outside = np.abs(smooth - final) > plateau_band(x, window, tolerance)
     if not outside.any():
         return 1
     return int(np.nonzero(outside)[0][-1] + 2)

@@ -6,7 +6,11 @@ a pure function of its configuration, so both executors give the same rows.
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing
+import os
+import signal
+import sys
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
@@ -16,10 +20,34 @@ from tqdm import tqdm
 EXECUTORS = ("local", "ray")
 
 
+class ItemFailed(RuntimeError):
+    """``fn(items[index])`` raised; the other items were cancelled (see ``execute``)."""
+
+    def __init__(self, index: int, error: BaseException) -> None:
+        super().__init__(f"item {index} failed: {type(error).__name__}: {error}")
+        self.index = index
+        self.error = error
+
+
 def _init_worker() -> None:
     from suite.threads import limit_threads
 
     limit_threads()
+    _die_with_parent()
+
+
+def _die_with_parent() -> None:
+    """On Linux, ask the kernel to end this worker when its parent dies (PR_SET_PDEATHSIG), so a
+    killed study leaves no workers behind."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL)  # 1 = PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return
+    if os.getppid() == 1:  # the parent died before the request took effect
+        os._exit(1)
 
 
 def execute(
@@ -31,7 +59,11 @@ def execute(
     progress: bool = True,
     desc: str = "cells",
 ) -> Iterator[Any]:
-    """Yield ``fn(item)`` for every item, in completion order."""
+    """Yield ``fn(item)`` for every item, in completion order.
+
+    The first item that raises stops the run: the items not started are cancelled, the running
+    ones are stopped, and ``ItemFailed`` names the item (the results already yielded stand).
+    """
     if executor not in EXECUTORS:
         raise ValueError(f"executor must be one of {EXECUTORS}, got {executor!r}")
     if workers < 1:
@@ -41,18 +73,40 @@ def execute(
         if executor == "ray":
             yield from _ray(fn, items, workers, address, bar)
         elif workers == 1 or len(items) <= 1:
-            for item in items:
-                yield fn(item)
+            for index, item in enumerate(items):
+                try:
+                    result = fn(item)
+                except Exception as err:
+                    raise ItemFailed(index, err) from err
+                yield result
                 bar.update(1)
         else:
             context = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker) as pool:
-                futures = [pool.submit(fn, item) for item in items]
+            pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker)
+            try:
+                futures = {pool.submit(fn, item): i for i, item in enumerate(items)}
                 for future in as_completed(futures):
-                    yield future.result()
+                    try:
+                        result = future.result()
+                    except Exception as err:
+                        raise ItemFailed(futures[future], err) from err
+                    yield result
                     bar.update(1)
+            finally:
+                _stop(pool)
     finally:
         bar.close()
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """Cancel what has not started and end the workers now (not after their current item)."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())  # no public API for this
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        if process.is_alive():
+            process.terminate()
+    for process in processes:
+        process.join(timeout=5)
 
 
 def _ray(
@@ -72,10 +126,17 @@ def _ray(
     try:
         remote = ray.remote(num_cpus=1)(_ray_call)
         pending = [remote.remote(fn, item) for item in items]
+        index = {ref: i for i, ref in enumerate(pending)}
         while pending:
             done, pending = ray.wait(pending, num_returns=1)
             for ref in done:
-                yield ray.get(ref)
+                try:
+                    result = ray.get(ref)
+                except Exception as err:
+                    for other in pending:
+                        ray.cancel(other, force=True)
+                    raise ItemFailed(index[ref], err) from err
+                yield result
                 bar.update(1)
     finally:
         if started:

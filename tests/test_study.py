@@ -117,10 +117,10 @@ def test_outputs_and_resume(studies, tmp_path):
     meta = json.loads((out / "meta.json").read_text())
     assert meta["cells"] == 4 and meta["cells_run_now"] == 4 and meta["versions"]["numpy"]
     assert (out / "objective.png").stat().st_size > 5000
-    nb = json.loads((reports / "tiny.ipynb").read_text())
+    nb = json.loads((reports / "quick" / "tiny.ipynb").read_text())
     outputs = [o for c in nb["cells"] if c["cell_type"] == "code" for o in c["outputs"]]
     assert outputs and not [o for o in outputs if o["output_type"] == "error"]
-    assert (reports / "tiny.html").stat().st_size > 10_000
+    assert (reports / "quick" / "tiny.html").stat().st_size > 10_000
     # resume: a finished cell is never run twice
     cells = sorted((out / "cells").glob("*.json"))
     stamps = {p: p.stat().st_mtime_ns for p in cells}

@@ -14,7 +14,7 @@ import numpy as np
 
 from suite.env.config import MOVES, EnvConfig, require_int
 from suite.env.env import InfoSamplingEnv, prior_of
-from suite.gp import mutual_information
+from suite.gp import ConditioningError, mutual_information
 from suite.gp.batched import BatchedInformationState
 from suite.gp.prior import DENSE_CELLS
 
@@ -125,7 +125,14 @@ class WorldBatch:
         parts = [self._positions / scale, np.full((e, n, 1), left)]
         if cfg.obs_mode != "paper":
             var = self._state.posterior_variance().reshape(e, cfg.height, cfg.width)
-            std = np.sqrt(var) / self._prior_std
+            visited = self._state.visited.reshape(e, cfg.height, cfg.width)
+            bad = (var <= 0) & ~visited
+            if np.any(bad):  # as the env checks it (InfoSamplingEnv.posterior_variance)
+                raise ConditioningError(
+                    f"posterior variance is not positive at {int(bad.sum())} unvisited cells "
+                    f"(lengthscale={cfg.lengthscale}, nugget={cfg.nugget})"
+                )
+            std = np.sqrt(np.where(visited, 0.0, var)) / self._prior_std
             if cfg.obs_mode == "local":
                 k = cfg.patch_radius
                 size = 2 * k + 1

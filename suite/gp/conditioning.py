@@ -155,10 +155,15 @@ class IncrementalConditioner:
         return col
 
     def conditional_diag(self) -> np.ndarray:
-        """c_u(S ∪ P) for every cell (tracks every cell and flushes the pending block)."""
+        """c_u(S ∪ P) for every cell (tracks every cell; the pending block stays pending, so a
+        lookahead can read it and still roll back)."""
         self.track_all()
-        self.flush()
-        return self._diag
+        if not self.pending:
+            return self._diag
+        cross = self._cross(np.arange(self.n_cells))
+        out = self._diag - np.einsum("ij,ij->j", cross, cross)
+        out[np.asarray(self.pending, dtype=np.intp)] = 0.0
+        return out
 
     def _whitened_pending(self) -> tuple[np.ndarray, np.ndarray]:
         """Tracked rows R and (M[R, P] − W[R] W[P]ᵀ) L_P⁻ᵀ, cached until S or P changes."""

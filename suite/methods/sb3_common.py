@@ -17,6 +17,7 @@ from typing import Any, ClassVar
 import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.vec_env import VecMonitor
 
 from suite.env import EnvConfig, InfoSamplingEnv
@@ -131,6 +132,8 @@ class SB3Learner(Method):
         model = cls.algorithm(
             cls.policy, venv, seed=seed, device="cpu", verbose=0, tensorboard_log=tb, **params
         )
+        if tb is None:  # SB3's default logger makes an SB3-<date> folder in the temp dir
+            model.set_logger(Logger(folder=None, output_formats=[]))
         model.learn(total_timesteps=int(timesteps), callback=callback, progress_bar=progress_bar)
         info = {
             "method": cls.name,

@@ -8,7 +8,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from suite.executors import EXECUTORS
-from suite.study.runner import ROOT, run_study
+from suite.study.runner import ROOT, CellFailed, run_study
 from suite.study.spec import STUDIES_DIR, available_studies, expand, load_spec
 
 
@@ -73,18 +73,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     for spec in specs:
         for warning in spec.warnings(args.quick, args.seeds):
             print(f"warning: {warning}", file=sys.stderr)
-        out = run_study(
-            spec.name,
-            quick=args.quick,
-            seeds=args.seeds,
-            workers=args.workers,
-            executor=args.executor,
-            address=args.address,
-            results_dir=args.results,
-            reports_dir=None if args.no_report else args.reports,
-            progress=not args.no_progress,
-            spec=spec,
-        )
+        try:
+            out = run_study(
+                spec.name,
+                quick=args.quick,
+                seeds=args.seeds,
+                workers=args.workers,
+                executor=args.executor,
+                address=args.address,
+                results_dir=args.results,
+                reports_dir=None if args.no_report else args.reports,
+                progress=not args.no_progress,
+                spec=spec,
+            )
+        except CellFailed as err:
+            print(f"error: {err}", file=sys.stderr)
+            return 1
         print(f"{spec.name}: {out}")
         if args.update_baseline:
             import pandas as pd

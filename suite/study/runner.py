@@ -12,12 +12,16 @@ from pathlib import Path
 
 import pandas as pd
 
-from suite.executors import execute
+from suite.executors import ItemFailed, execute
 from suite.io import write_csv_atomic, write_text_atomic
 from suite.study.cells import run_cell
 from suite.study.spec import StudySpec, cell_key, expand, load_spec
 
 ROOT = Path(__file__).resolve().parents[2]
+
+
+class CellFailed(RuntimeError):
+    """A cell of a study raised; the message names it (the finished cells are kept)."""
 
 
 def run_study(
@@ -32,20 +36,36 @@ def run_study(
     progress: bool = True,
     spec: StudySpec | None = None,
 ) -> Path:
-    """Run (or resume) a study; returns ``results_dir/NAME``."""
+    """Run (or resume) a study; returns its folder: ``results_dir/NAME`` at paper scale,
+    ``results_dir/NAME/quick`` for ``--quick`` (its report goes to ``reports_dir/quick/``), so a
+    quick run never replaces a paper-scale record."""
     spec = spec or load_spec(name)
     cells = expand(spec, quick, seeds)
-    out = Path(results_dir) / spec.name
+    out = result_folder(results_dir, spec.name, quick)
     store = out / "cells"
     store.mkdir(parents=True, exist_ok=True)
     keys = [cell_key(c) for c in cells]
     todo = [c for c, k in zip(cells, keys) if not (store / f"{k}.json").is_file()]
     start = time.perf_counter()
-    for key, rows, wall in execute(run_cell, todo, workers, executor, address, progress, spec.name):
-        # rows first, then the marker: a cell counts as done only when both are whole
-        write_csv_atomic(rows, store / f"{key}.csv")
-        cell = next(c for c, k in zip(cells, keys) if k == key)
-        write_text_atomic(store / f"{key}.json", json.dumps({"cell": cell, "wall_seconds": wall}))
+    try:
+        for key, rows, wall in execute(
+            run_cell, todo, workers, executor, address, progress, spec.name
+        ):
+            # rows first, then the marker: a cell counts as done only when both are whole
+            write_csv_atomic(rows, store / f"{key}.csv")
+            cell = next(c for c, k in zip(cells, keys) if k == key)
+            write_text_atomic(
+                store / f"{key}.json", json.dumps({"cell": cell, "wall_seconds": wall})
+            )
+    except ItemFailed as failed:
+        cell = todo[failed.index]
+        done = sum((store / f"{k}.json").is_file() for k in keys)
+        raise CellFailed(
+            f"{spec.name}: cell {cell_key(cell)} ({cell['method']}, seed {cell['seed']}, "
+            f"{cell['world']['n_robots']} robots, obs_mode {cell['world']['obs_mode']!r}) failed: "
+            f"{type(failed.error).__name__}: {failed.error}. The other cells were stopped; the "
+            f"{done} finished cells are kept, and a rerun resumes from them."
+        ) from failed.error
     walls = {k: json.loads((store / f"{k}.json").read_text())["wall_seconds"] for k in keys}
     frames = [pd.read_csv(store / f"{k}.csv") for k in keys]
     rows = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
@@ -89,8 +109,14 @@ def run_study(
     if reports_dir is not None:
         from suite.report import build_report
 
-        build_report(spec, out, Path(reports_dir))
+        build_report(spec, out, Path(reports_dir) / "quick" if quick else Path(reports_dir))
     return out
+
+
+def result_folder(results_dir: str | os.PathLike, name: str, quick: bool) -> Path:
+    """Where a study's results go: quick runs apart from paper-scale ones."""
+    out = Path(results_dir) / name
+    return out / "quick" if quick else out
 
 
 def _versions() -> dict[str, str]:

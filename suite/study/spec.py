@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -46,6 +47,17 @@ SCALE_KEYS = {
     "warmup_episodes",
     "timed_episodes",
 }
+#: what a study name may be: it becomes a folder and a file name
+NAME = re.compile(r"[A-Za-z0-9_]+")
+#: the counts of a sweep, each an integer ≥ 1
+COUNT_KEYS = (
+    "seeds",
+    "episodes",
+    "train_episodes",
+    "train_timesteps",
+    "warmup_episodes",
+    "timed_episodes",
+)
 #: seeds below which a paper-scale run warns (intervals over fewer seeds are very wide)
 MIN_PAPER_SEEDS = 5
 
@@ -90,6 +102,11 @@ def _as_list(value: Any) -> list[Any]:
 
 def load_spec(name: str, directory: Path = STUDIES_DIR) -> StudySpec:
     """Read and validate ``studies/NAME.toml``; ValueError naming what is wrong."""
+    if not isinstance(name, str) or not NAME.fullmatch(name):
+        raise ValueError(
+            f"study must be a name of letters, digits and underscores (a spec in the studies "
+            f"folder, one of {available_studies(directory)}) or 'all', got {name!r}"
+        )
     path = directory / f"{name}.toml"
     if not path.is_file():
         raise ValueError(
@@ -133,6 +150,21 @@ def load_spec(name: str, directory: Path = STUDIES_DIR) -> StudySpec:
                 raise ValueError(
                     f"{path.name}: [{scale}] obs_mode must be a list of {OBS_MODES}, got {mode!r}"
                 )
+        for key in COUNT_KEYS:
+            if key in table:
+                _require_count(f"{path.name}: [{scale}] {key}", table[key])
+        for key in ("robots", "stages", "budget"):
+            for value in _as_list(table.get(key, [])):
+                _require_count(f"{path.name}: [{scale}] {key}", value, each=True)
+        for value in _as_list(table.get("budget_pct", [])):
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float))
+                or not 0 < value <= 100
+            ):
+                raise ValueError(
+                    f"{path.name}: [{scale}] budget_pct must be numbers in (0, 100], got {value!r}"
+                )
         if "stages" in table:
             others = [m for m in table.get("methods", []) if METHODS[m].learns]
             if others != ["mf_lstm_dqn"]:
@@ -166,6 +198,12 @@ def load_spec(name: str, directory: Path = STUDIES_DIR) -> StudySpec:
         path=path,
         hyperparameters=hyper,
     )
+
+
+def _require_count(name: str, value: Any, each: bool = False) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        what = "a list of integers ≥ 1" if each else "an integer ≥ 1"
+        raise ValueError(f"{name} must be {what}, got {value!r}")
 
 
 def cell_key(cell: dict[str, Any]) -> str:

@@ -30,6 +30,7 @@ import io
 import json
 import math
 import os
+import sys
 import time
 import zipfile
 from collections.abc import Callable, Sequence
@@ -39,7 +40,7 @@ from typing import Any
 import numpy as np
 import torch
 from gymnasium import spaces
-from stable_baselines3.common.logger import Logger
+from stable_baselines3.common.logger import HumanOutputFormat, KVWriter, Logger
 from stable_baselines3.common.utils import configure_logger
 from tqdm import tqdm
 
@@ -281,7 +282,11 @@ class MFLSTMDQN:
                 p["prioritized_alpha"],
             )
             self._replay = replay
-        self._logger = configure_logger(self.verbose, self.tensorboard_log, tb_log_name, True)
+        if self.tensorboard_log is None:  # SB3's configure_logger would make a temp folder
+            formats: list[KVWriter] = [HumanOutputFormat(sys.stdout)] if self.verbose else []
+            self._logger = Logger(folder=None, output_formats=formats)
+        else:
+            self._logger = configure_logger(self.verbose, self.tensorboard_log, tb_log_name, True)
         start_episodes = self.num_episodes
         end = start_episodes + int(total_episodes)
         bar = tqdm(

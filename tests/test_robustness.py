@@ -1,0 +1,254 @@
+"""Robustness: each failure of issue 10, reproduced, and refused or handled."""
+
+import glob
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from suite.env import EnvConfig, InfoSamplingEnv, WorldBatch
+from suite.executors import ItemFailed, execute
+from suite.gp import ConditioningError
+from suite.study import load_spec, run_study
+
+SPEC = """
+kind = "evaluate"
+check = "objectives"
+figure = ""
+claim = "test"
+
+[world]
+height = 6
+width = 6
+n_robots = 2
+budget = 4
+
+[paper]
+seeds = 2
+episodes = 2
+methods = ["rw", "sspg"]
+
+[quick]
+seeds = 2
+episodes = 2
+methods = ["rw", "sspg"]
+"""
+
+
+# ------------------------------------------------------------------------------ env and batch
+def test_posterior_variance_inside_lookahead_sees_the_plan_and_rolls_back():
+    cfg = EnvConfig(height=6, width=6, n_robots=2, budget=4, starts=((0, 0), (5, 5)))
+    env = InfoSamplingEnv(cfg)
+    env.reset(seed=0)
+    before = env.posterior_variance()
+    with env.lookahead() as plan:
+        plan.place(0, 2)  # robot 0 east, to (0, 1)
+        inside = env.posterior_variance()
+        plan.place(1, 0)  # still plannable after the read
+    assert inside[0, 1] == 0.0 and before[0, 1] > 0
+    moved = InfoSamplingEnv(cfg)
+    moved.reset(seed=0)
+    moved._state.visit(1)  # the same visit, made for real
+    np.testing.assert_allclose(inside, moved.posterior_variance(), atol=1e-12)
+    np.testing.assert_array_equal(env.posterior_variance(), before)  # rolled back
+    env.step({"robot_0": 4, "robot_1": 0})  # and the episode goes on
+
+
+def test_vectorised_batch_checks_variances_as_the_env_does(monkeypatch):
+    cfg = EnvConfig(height=5, width=5, n_robots=2, budget=3, obs_mode="local")
+    batch = WorldBatch(cfg, 2)
+    assert batch.vectorised
+    batch.reset([0, 1])
+    real = type(batch._state).posterior_variance
+
+    def visited_slightly_negative(self):
+        var = real(self).copy()
+        var[self.visited.reshape(var.shape)] = -1e-18  # rounding on visited cells
+        return var
+
+    monkeypatch.setattr(type(batch._state), "posterior_variance", visited_slightly_negative)
+    obs, _, _ = batch.step(np.zeros((2, 2), dtype=int))
+    assert not np.isnan(obs).any()
+
+    def unvisited_negative(self):
+        var = real(self).copy()
+        var[~self.visited.reshape(var.shape)] = -1e-9
+        return var
+
+    monkeypatch.setattr(type(batch._state), "posterior_variance", unvisited_negative)
+    with pytest.raises(ConditioningError, match="not positive at"):
+        batch.step(np.zeros((2, 2), dtype=int))
+
+
+@pytest.mark.parametrize("method", ["ppo", "mf_lstm_dqn"])
+def test_training_without_an_output_folder_leaves_nothing_in_the_temp_dir(
+    method, tmp_path, monkeypatch
+):
+    from suite.methods import METHODS
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    cfg = EnvConfig(height=5, width=5, n_robots=2, budget=3)
+    if method == "ppo":
+        METHODS[method].train(cfg, 100, seed=0)
+    else:
+        METHODS[method].train(cfg, 1, seed=0, episodes=3)
+    assert glob.glob(str(tmp_path / "SB3-*")) == []
+
+
+# ------------------------------------------------------------------------------------ studies
+@pytest.mark.parametrize("name", ["../x", "/abs/x", "a/b", "x.y", "", "é"])
+def test_a_study_name_is_a_plain_name(name, tmp_path):
+    (tmp_path / "ok.toml").write_text(SPEC)
+    with pytest.raises(ValueError, match="letters, digits and underscores"):
+        load_spec(name, tmp_path)
+
+
+@pytest.mark.parametrize(
+    "old, new, message",
+    [
+        ("episodes = 2", "episodes = 0", r"\[paper\] episodes must be an integer ≥ 1, got 0"),
+        ("seeds = 2", "seeds = 2.7", r"seeds must be an integer ≥ 1, got 2.7"),
+        ("episodes = 2", "episodes = 2\nstages = [0]", r"stages must be a list of integers ≥ 1"),
+        ("episodes = 2", "episodes = 2\nrobots = [2, 0]", r"robots must be a list of integers"),
+        ("episodes = 2", "episodes = 2\nbudget_pct = [150]", r"budget_pct must be numbers in"),
+        ("episodes = 2", "episodes = 2\ntrain_timesteps = -5", r"train_timesteps must be"),
+    ],
+)
+def test_bad_sweep_values_are_refused_when_the_spec_is_read(old, new, message, tmp_path):
+    (tmp_path / "bad.toml").write_text(SPEC.replace(old, new, 1))
+    with pytest.raises(ValueError, match=message):
+        load_spec("bad", tmp_path)
+
+
+def test_a_toml_error_names_the_file(tmp_path):
+    (tmp_path / "broken.toml").write_text(SPEC + "\n[paper\n")
+    with pytest.raises(ValueError, match=r"broken.toml: not valid TOML"):
+        load_spec("broken", tmp_path)
+
+
+# ---------------------------------------------------------------------------------- executors
+def _slow_or_failing(item):
+    if item == 2:
+        raise RuntimeError("cell 2 is broken")
+    time.sleep(0.5 if item < 4 else 30)
+    return item
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_the_first_failing_item_stops_the_run_and_is_named(workers):
+    start = time.perf_counter()
+    got = []
+    with pytest.raises(ItemFailed, match="item 2 failed: RuntimeError: cell 2 is broken") as info:
+        for result in execute(_slow_or_failing, list(range(8)), workers=workers, progress=False):
+            got.append(result)
+    assert info.value.index == 2
+    assert time.perf_counter() - start < 20  # the 30 s items never ran to the end
+    assert set(got) <= {0, 1, 3}
+
+
+def test_a_failing_cell_is_named_and_the_finished_cells_are_kept(tmp_path, monkeypatch):
+    import suite.study.runner as runner
+    from suite.study.cells import run_cell
+
+    (tmp_path / "one.toml").write_text(SPEC)
+    calls = []
+
+    def flaky(cell):
+        calls.append(cell["method"])
+        if cell["method"] == "sspg" and cell["seed"] == 1:
+            raise ValueError("boom")
+        return run_cell(cell)
+
+    monkeypatch.setattr(runner, "run_cell", flaky)
+    spec = load_spec("one", tmp_path)
+    kwargs = dict(
+        quick=True, results_dir=tmp_path / "r", reports_dir=None, progress=False, spec=spec
+    )
+    with pytest.raises(
+        runner.CellFailed,
+        match=r"\(sspg, seed 1, 2 robots, obs_mode 'paper'\) failed: ValueError: boom",
+    ):
+        run_study("one", **kwargs)
+    kept = sorted((tmp_path / "r" / "one" / "quick" / "cells").glob("*.json"))
+    assert len(kept) == len(calls) - 1
+    monkeypatch.setattr(runner, "run_cell", run_cell)
+    out = run_study("one", **kwargs)
+    assert json.loads((out / "meta.json").read_text())["cells_run_now"] == 4 - len(kept)
+
+
+def _children(pid):
+    out = []
+    for stat in glob.glob("/proc/[0-9]*/stat"):
+        try:
+            fields = Path(stat).read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            out.append(int(stat.split("/")[2]))
+    return out
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
+def test_killing_the_parent_leaves_no_workers(tmp_path):
+    slow = SPEC.replace("episodes = 2", "episodes = 200").replace("height = 6", "height = 12")
+    slow = slow.replace("width = 6", "width = 12").replace("budget = 4", "budget = 10")
+    (tmp_path / "slow.toml").write_text(slow)
+    cmd = [
+        sys.executable,
+        "-m",
+        "suite.study",
+        "slow",
+        "--studies",
+        str(tmp_path),
+        "--results",
+        str(tmp_path / "r"),
+        "--workers",
+        "2",
+        "--no-report",
+        "--no-progress",
+    ]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 60
+    workers = []
+    while time.time() < deadline and len(workers) < 2:
+        time.sleep(0.2)
+        workers = [
+            p for p in _children(proc.pid) if "spawn_main" in Path(f"/proc/{p}/cmdline").read_text()
+        ]
+    assert len(workers) >= 2, "the pool started"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    deadline = time.time() + 15
+    while time.time() < deadline and any(Path(f"/proc/{p}").exists() for p in workers):
+        time.sleep(0.2)
+    alive = [
+        p
+        for p in workers
+        if Path(f"/proc/{p}").exists() and "Z" not in Path(f"/proc/{p}/stat").read_text().split()[2]
+    ]
+    assert alive == []
+
+
+def test_a_quick_run_never_touches_the_paper_scale_record(tmp_path):
+    (tmp_path / "two.toml").write_text(
+        SPEC.replace("seeds = 2\nepisodes = 2", "seeds = 1\nepisodes = 1", 1)
+    )
+    spec = load_spec("two", tmp_path)
+    results, reports = tmp_path / "results", tmp_path / "reports"
+    paper = run_study(
+        "two", quick=False, results_dir=results, reports_dir=reports, progress=False, spec=spec
+    )
+    record = {p: p.read_bytes() for p in [*paper.glob("*.*"), *reports.glob("*.*")]}
+    assert paper == results / "two" and (reports / "two.html").is_file()
+    quick = run_study(
+        "two", quick=True, results_dir=results, reports_dir=reports, progress=False, spec=spec
+    )
+    assert quick == results / "two" / "quick" and (reports / "quick" / "two.html").is_file()
+    assert {p: p.read_bytes() for p in record} == record

@@ -252,3 +252,121 @@ def test_a_quick_run_never_touches_the_paper_scale_record(tmp_path):
     )
     assert quick == results / "two" / "quick" and (reports / "quick" / "two.html").is_file()
     assert {p: p.read_bytes() for p in record} == record
+
+
+# ---------------------------------------------------------------------------------- cell store
+@pytest.fixture
+def finished(tmp_path):
+    """A finished quick study of 4 cells, and a function that reruns it."""
+    (tmp_path / "one.toml").write_text(SPEC)
+    spec = load_spec("one", tmp_path)
+
+    def rerun(**extra):
+        out = run_study(
+            "one",
+            quick=True,
+            results_dir=tmp_path / "r",
+            reports_dir=None,
+            progress=False,
+            spec=spec,
+            **extra,
+        )
+        import pandas as pd
+
+        return json.loads((out / "meta.json").read_text()), pd.read_csv(out / "rows.csv")
+
+    meta, rows = rerun()
+    assert meta["cells_run_now"] == 4
+    return tmp_path / "r" / "one" / "quick" / "cells", rerun, rows
+
+
+def _same(a, b):
+    cols = [c for c in a.columns if c not in ("episode_seconds", "train_seconds")]
+    return a[cols].equals(b[cols])
+
+
+@pytest.mark.parametrize(
+    "damage",
+    [
+        "cut mid-row",
+        "swapped with another cell's",
+        "emptied rows",
+        "emptied marker",
+        "marker of another cell",
+    ],
+)
+def test_a_damaged_cell_is_reported_and_run_again(finished, damage, capsys):
+    store, rerun, rows = finished
+    csvs = sorted(store.glob("*.csv"))
+    target, other = csvs[0], csvs[1]
+    if damage == "cut mid-row":
+        text = target.read_text()
+        target.write_text(text[: len(text) - 40])
+    elif damage == "swapped with another cell's":
+        target.write_bytes(other.read_bytes())
+    elif damage == "emptied rows":
+        target.write_text("")
+    elif damage == "emptied marker":
+        target.with_suffix(".json").write_text("")
+    else:
+        target.with_suffix(".json").write_bytes(other.with_suffix(".json").read_bytes())
+    capsys.readouterr()
+    meta, again = rerun()
+    assert meta["cells_run_now"] == 1 and list(meta["cells_redone"]) == [target.stem]
+    assert f"cell {target.stem}" in capsys.readouterr().err
+    assert _same(again, rows)  # the same rows as before the damage, no duplicates, no gaps
+    assert not again.duplicated(subset=["cell", "episode", "robot"]).any()
+
+
+def test_a_cell_made_by_other_code_is_rerun_unless_reused_on_purpose(finished, monkeypatch):
+    import suite.study.store as store_module
+
+    _, rerun, rows = finished
+    assert rerun()[0]["cells_run_now"] == 0  # same code: every cell reused
+    monkeypatch.setattr(store_module, "code_fingerprint", lambda: "0123456789abcdef")
+    meta, _ = rerun(reuse_stale=True)
+    assert meta["cells_run_now"] == 0 and len(meta["stale_cells_reused"]) == 4
+    meta, again = rerun()
+    assert meta["cells_run_now"] == 4
+    assert all("made by other code" in why for why in meta["cells_redone"].values())
+    assert _same(again, rows)
+
+
+def test_code_fingerprint_follows_the_sources(tmp_path, monkeypatch):
+    import shutil
+
+    import suite.study.store as store_module
+
+    copy = tmp_path / "suite"
+    shutil.copytree(store_module.PACKAGE, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(store_module, "PACKAGE", copy)
+    store_module.code_fingerprint.cache_clear()
+    try:
+        first = store_module.code_fingerprint()
+        (copy / "methods" / "sspg.py").write_text(
+            (copy / "methods" / "sspg.py").read_text() + "\n# x\n"
+        )
+        store_module.code_fingerprint.cache_clear()
+        assert store_module.code_fingerprint() != first
+    finally:
+        store_module.code_fingerprint.cache_clear()
+
+
+def test_update_baseline_only_for_the_shipped_regression_at_full_scale(tmp_path, capsys):
+    from suite.study.__main__ import main
+
+    (tmp_path / "regression.toml").write_text(SPEC)
+    for args, message in [
+        (
+            ["regression", "--update-baseline", "--studies", str(tmp_path)],
+            "only for the shipped regression",
+        ),
+        (["regression", "--update-baseline", "--quick"], "not with --quick"),
+        (["regression", "--update-baseline", "--seeds", "3"], "recorded from 10 seeds"),
+        (["one", "--update-baseline", "--studies", str(tmp_path)], "study must be one of"),
+    ]:
+        with pytest.raises(SystemExit) as info:
+            main(args + ["--results", str(tmp_path / "r"), "--no-progress"])
+        assert info.value.code == 2
+        assert message in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()

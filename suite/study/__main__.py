@@ -38,6 +38,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="regression only: write results/regression/baseline.json from this run (prints the "
         "diff); runs 10 seeds unless --seeds says otherwise",
     )
+    parser.add_argument(
+        "--reuse-stale",
+        action="store_true",
+        help="reuse finished cells made by other code (default: run them again); meta.json lists them",
+    )
     parser.add_argument("--no-progress", action="store_true", help="hide progress bars")
     args = parser.parse_args(argv)
     studies = Path(args.studies)
@@ -57,9 +62,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.update_baseline:
             from suite.study.baseline import BASELINE_SEEDS
 
+            if studies.resolve() != STUDIES_DIR.resolve():
+                raise ValueError(
+                    f"update-baseline: only for the shipped regression study in {STUDIES_DIR}, "
+                    f"not {args.studies!r}"
+                )
+            if args.quick or args.reuse_stale:
+                raise ValueError("update-baseline: not with --quick or --reuse-stale")
             args.seeds = BASELINE_SEEDS if args.seeds is None else args.seeds
-            if args.seeds < 2:
-                raise ValueError(f"seeds: a baseline needs ≥ 2 seeds, got {args.seeds}")
+            if args.seeds != BASELINE_SEEDS:
+                raise ValueError(
+                    f"seeds: the baseline is recorded from {BASELINE_SEEDS} seeds, got {args.seeds}"
+                )
         if args.address and args.executor != "ray":
             raise ValueError("address: only with --executor ray")
         for folder in (args.results, args.reports):
@@ -85,6 +99,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 reports_dir=None if args.no_report else args.reports,
                 progress=not args.no_progress,
                 spec=spec,
+                reuse_stale=args.reuse_stale,
             )
         except CellFailed as err:
             print(f"error: {err}", file=sys.stderr)

@@ -120,6 +120,9 @@ def diff(old: dict[str, Any] | None, new: dict[str, Any]) -> list[str]:
             )
         if added:
             lines.append(f"{method}: {len(added)} episodes new")
+    for kind in ("heuristics", "learners"):
+        for method in sorted(set(old.get(kind, {})) - set(new[kind])):
+            lines.append(f"{method}: dropped")
     for method, record in new["learners"].items():
         before = old.get("learners", {}).get(method)
         if before is None:

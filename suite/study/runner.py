@@ -6,6 +6,7 @@ import json
 import os
 import platform
 import subprocess
+import sys
 import time
 from importlib import metadata
 from pathlib import Path
@@ -16,6 +17,7 @@ from suite.executors import ItemFailed, execute
 from suite.io import write_csv_atomic, write_text_atomic
 from suite.study.cells import run_cell
 from suite.study.spec import StudySpec, cell_key, expand, load_spec
+from suite.study.store import CellStore, code_fingerprint
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -35,6 +37,7 @@ def run_study(
     reports_dir: str | os.PathLike | None = ROOT / "reports",
     progress: bool = True,
     spec: StudySpec | None = None,
+    reuse_stale: bool = False,
 ) -> Path:
     """Run (or resume) a study; returns its folder: ``results_dir/NAME`` at paper scale,
     ``results_dir/NAME/quick`` for ``--quick`` (its report goes to ``reports_dir/quick/``), so a
@@ -42,32 +45,29 @@ def run_study(
     spec = spec or load_spec(name)
     cells = expand(spec, quick, seeds)
     out = result_folder(results_dir, spec.name, quick)
-    store = out / "cells"
-    store.mkdir(parents=True, exist_ok=True)
+    store = CellStore(out / "cells", reuse_stale=reuse_stale)
     keys = [cell_key(c) for c in cells]
-    todo = [c for c, k in zip(cells, keys) if not (store / f"{k}.json").is_file()]
+    todo = store.todo(cells, keys)
+    for key, why in store.redone.items():
+        print(f"{spec.name}: cell {key} {why}: running it again", file=sys.stderr)
     start = time.perf_counter()
     try:
         for key, rows, wall in execute(
             run_cell, todo, workers, executor, address, progress, spec.name
         ):
-            # rows first, then the marker: a cell counts as done only when both are whole
-            write_csv_atomic(rows, store / f"{key}.csv")
-            cell = next(c for c, k in zip(cells, keys) if k == key)
-            write_text_atomic(
-                store / f"{key}.json", json.dumps({"cell": cell, "wall_seconds": wall})
-            )
+            store.write(key, next(c for c, k in zip(cells, keys) if k == key), rows, wall)
     except ItemFailed as failed:
         cell = todo[failed.index]
-        done = sum((store / f"{k}.json").is_file() for k in keys)
+        done = sum(store.check(k, c) is None for c, k in zip(cells, keys))
         raise CellFailed(
             f"{spec.name}: cell {cell_key(cell)} ({cell['method']}, seed {cell['seed']}, "
             f"{cell['world']['n_robots']} robots, obs_mode {cell['world']['obs_mode']!r}) failed: "
             f"{type(failed.error).__name__}: {failed.error}. The other cells were stopped; the "
             f"{done} finished cells are kept, and a rerun resumes from them."
         ) from failed.error
-    walls = {k: json.loads((store / f"{k}.json").read_text())["wall_seconds"] for k in keys}
-    frames = [pd.read_csv(store / f"{k}.csv") for k in keys]
+    stored = {k: store.read(k) for k in keys}
+    walls = {k: wall for k, (_, wall) in stored.items()}
+    frames = [frame for frame, _ in stored.values()]
     rows = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
     write_csv_atomic(rows, out / "rows.csv")
     meta = {
@@ -79,6 +79,9 @@ def run_study(
         "seeds": seeds if seeds is not None else spec.scale(quick).get("seeds", 1),
         "cells": len(cells),
         "cells_run_now": len(todo),
+        "cells_redone": store.redone,
+        "code_fingerprint": code_fingerprint(),
+        "stale_cells_reused": store.stale_reused,
         "warnings": spec.warnings(quick, seeds),
         "inputs": sorted(
             {c["world"]["obs_mode"] for c in cells if c.get("train") or c["kind"] != "evaluate"}

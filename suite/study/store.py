@@ -1,0 +1,117 @@
+"""The cell store of a study: finished cells, each verified before it is reused.
+
+A cell is stored as ``KEY.csv`` (its rows) and ``KEY.json`` (the marker, written after the rows):
+the cell's configuration, its key, the rows' count and SHA-256, the wall time and the fingerprint
+of the code that made it. A cell is reused only if its marker parses, names this key and this
+configuration, its rows file has the recorded checksum and count and every row carries the key,
+and it was made by the same code (``code_fingerprint``); otherwise it is reported and run again
+(``reuse_stale`` keeps cells made by other code, on purpose, and the study's meta says so).
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import io
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from suite.io import write_text_atomic
+from suite.study.spec import cell_key
+
+PACKAGE = Path(__file__).resolve().parents[1]
+
+
+@functools.lru_cache(maxsize=1)
+def code_fingerprint() -> str:
+    """SHA-256 (16 hex digits) of every source file of the ``suite`` package, path and bytes: any
+    change to the code that computes a cell changes it."""
+    digest = hashlib.sha256()
+    for path in sorted(PACKAGE.rglob("*.py")):
+        digest.update(path.relative_to(PACKAGE).as_posix().encode() + b"\0")
+        digest.update(path.read_bytes() + b"\0")
+    return digest.hexdigest()[:16]
+
+
+@dataclass
+class CellStore:
+    """The ``cells/`` folder of one study at one scale."""
+
+    folder: Path
+    reuse_stale: bool = False
+    #: key → why a stored cell was not reused (damaged, mismatched or made by other code)
+    redone: dict[str, str] = field(default_factory=dict)
+    #: keys of cells made by other code and kept because ``reuse_stale`` was given
+    stale_reused: list[str] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.folder.mkdir(parents=True, exist_ok=True)
+
+    def _paths(self, key: str) -> tuple[Path, Path]:
+        return self.folder / f"{key}.csv", self.folder / f"{key}.json"
+
+    def write(self, key: str, cell: dict[str, Any], rows: pd.DataFrame, wall: float) -> None:
+        """Rows first, then the marker: a cell counts as done only when both are whole."""
+        csv_path, marker = self._paths(key)
+        text = rows.to_csv(index=False)
+        write_text_atomic(csv_path, text)
+        record = {
+            "key": key,
+            "cell": cell,
+            "rows": len(rows),
+            "sha256": hashlib.sha256(text.encode()).hexdigest(),
+            "code": code_fingerprint(),
+            "wall_seconds": wall,
+        }
+        write_text_atomic(marker, json.dumps(record))
+
+    def check(self, key: str, cell: dict[str, Any]) -> str | None:
+        """None if the stored cell can be reused; else why not ("missing" if never stored)."""
+        csv_path, marker = self._paths(key)
+        if not marker.is_file():
+            return "missing"
+        try:
+            record = json.loads(marker.read_text())
+            recorded = (record["key"], record["cell"], record["rows"], record["sha256"])
+        except (OSError, ValueError, KeyError, TypeError):
+            return "damaged: the marker is not a whole cell record"
+        if recorded[0] != key or cell_key(recorded[1]) != key or recorded[1] != cell:
+            return "mismatched: the marker belongs to another cell"
+        if not csv_path.is_file():
+            return "damaged: the rows file is missing"
+        data = csv_path.read_bytes()
+        if hashlib.sha256(data).hexdigest() != recorded[3]:
+            return "damaged: the rows file does not have the recorded checksum"
+        try:
+            rows = pd.read_csv(io.BytesIO(data))
+        except (ValueError, pd.errors.ParserError):
+            return "damaged: the rows file does not parse"
+        if len(rows) != recorded[2] or "cell" not in rows or not (rows["cell"] == key).all():
+            return "mismatched: the rows are not this cell's"
+        if record.get("code") != code_fingerprint():
+            if not self.reuse_stale:
+                return f"made by other code ({record.get('code')}, now {code_fingerprint()})"
+            self.stale_reused.append(key)
+        return None
+
+    def todo(self, cells: list[dict[str, Any]], keys: list[str]) -> list[dict[str, Any]]:
+        """The cells to run: missing ones, and stored ones that fail ``check`` (recorded in
+        ``redone``)."""
+        out = []
+        for cell, key in zip(cells, keys):
+            why = self.check(key, cell)
+            if why is None:
+                continue
+            if why != "missing":
+                self.redone[key] = why
+            out.append(cell)
+        return out
+
+    def read(self, key: str) -> tuple[pd.DataFrame, float]:
+        """(rows, wall seconds) of a stored cell."""
+        csv_path, marker = self._paths(key)
+        return pd.read_csv(csv_path), float(json.loads(marker.read_text())["wall_seconds"])

@@ -240,6 +240,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--seed", type=int, default=0, help="seed of the episode seed list")
     parser.add_argument("--out", required=True, help="CSV file for the rows")
     parser.add_argument("--figure", help="PNG of the first episode's residual uncertainty")
+    parser.add_argument(
+        "--overwrite", action="store_true", help="replace --out and --figure if they exist"
+    )
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     return parser
 
@@ -265,17 +268,24 @@ def main(argv: Sequence[str] | None = None) -> int:
             value = getattr(args, name)
             if value is not None and Path(value).is_dir():
                 raise ValueError(f"{name}: {value!r} is a directory; give a file path")
+            if value is not None and Path(value).exists() and not args.overwrite:
+                raise ValueError(
+                    f"{name}: {value!r} exists; give another path, or --overwrite to replace it"
+                )
+        if args.figure is not None and Path(args.figure).resolve() == Path(args.out).resolve():
+            raise ValueError(f"figure: {args.figure!r} is also --out; give two different files")
+        from suite.threads import limit_threads
+
+        limit_threads()
+        # loading checks the model against this world (input, grid, stored episode)
+        if args.model is None:
+            policy = make(args.method, config)
+        elif args.solution is not None:
+            policy = cls.load(args.model, config, solution=args.solution)  # type: ignore[call-arg]
+        else:
+            policy = cls.load(args.model, config)
     except ValueError as err:
         parser.error(str(err))
-    from suite.threads import limit_threads
-
-    limit_threads()
-    if args.model is None:
-        policy = make(args.method, config)
-    elif args.solution is not None:
-        policy = cls.load(args.model, config, solution=args.solution)  # type: ignore[call-arg]
-    else:
-        policy = cls.load(args.model, config)
     extra = (
         {"model": str(args.model), "solution": args.solution or "policy"} if args.model else None
     )

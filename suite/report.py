@@ -4,6 +4,7 @@ paper's claim tested by the numbers), with its HTML beside it."""
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import nbformat
@@ -25,7 +26,7 @@ INPUT_NOTE = (
 )
 
 
-def _notebook(spec: StudySpec, results: Path) -> nbformat.NotebookNode:
+def _notebook(spec: StudySpec, results: Path, reports: Path) -> nbformat.NotebookNode:
     md, code = nbformat.v4.new_markdown_cell, nbformat.v4.new_code_cell
     meta = json.loads((results / "meta.json").read_text())
     warnings = "".join(f"\n\n> **Warning:** {w}" for w in meta.get("warnings", []))
@@ -44,7 +45,8 @@ def _notebook(spec: StudySpec, results: Path) -> nbformat.NotebookNode:
             "import json\nfrom pathlib import Path\n\nimport pandas as pd\n"
             "from IPython.display import Image, Markdown, display\n\n"
             "from suite.study.claims import claims_table\n\n"
-            "results = Path.cwd()  # the notebook runs in its study's results folder\n"
+            f"results = Path({os.path.relpath(results.resolve(), reports.resolve())!r})  "
+            "# relative to this notebook: the two folders can move together\n"
             "rows = pd.read_csv(results / 'rows.csv')\nmeta = json.loads((results / 'meta.json').read_text())\n"
             "claims = json.loads((results / 'claims.json').read_text())\n"
             "print(f\"{len(rows)} rows, {meta['cells']} cells, {meta['cell_wall_seconds_total']:.0f} s of cell time\")"
@@ -87,15 +89,20 @@ def _notebook(spec: StudySpec, results: Path) -> nbformat.NotebookNode:
     )
 
 
+def execute_notebook(nb: nbformat.NotebookNode, folder: Path, timeout: int = 600) -> None:
+    """Execute a report notebook in its own folder (where its relative results path starts)."""
+    NotebookClient(
+        nb, timeout=timeout, kernel_name="python3", resources={"metadata": {"path": str(folder)}}
+    ).execute()
+
+
 def build_report(
     spec: StudySpec, results: Path, reports: Path, timeout: int = 600
 ) -> tuple[Path, Path]:
     """Write and execute ``reports/NAME.ipynb`` and export ``reports/NAME.html``."""
     reports.mkdir(parents=True, exist_ok=True)
-    nb = _notebook(spec, results)
-    NotebookClient(
-        nb, timeout=timeout, kernel_name="python3", resources={"metadata": {"path": str(results)}}
-    ).execute()
+    nb = _notebook(spec, results, reports)
+    execute_notebook(nb, reports, timeout)
     html, _ = HTMLExporter().from_notebook_node(nb)
     ipynb_path, html_path = reports / f"{spec.name}.ipynb", reports / f"{spec.name}.html"
     write_text_atomic(ipynb_path, nbformat.writes(nb))

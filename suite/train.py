@@ -48,6 +48,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="mean action over the whole group, self included",
     )
     parser.add_argument("--radius", type=float, help="mean action over robots within this distance")
+    parser.add_argument("--overwrite", action="store_true", help="replace a run already in --out")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     return parser
 
@@ -74,6 +75,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         out = Path(args.out)
         if out.exists() and not out.is_dir():
             raise ValueError(f"out: {args.out!r} exists and is not a directory")
+        if out.is_dir() and any(out.iterdir()) and not args.overwrite:
+            raise ValueError(
+                f"out: {args.out!r} already holds a run; give a new folder, or --overwrite"
+            )
     except ValueError as err:
         parser.error(str(err))
     from suite.threads import limit_threads
@@ -92,9 +97,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         n_worlds=args.worlds,
     )
     seconds = time.perf_counter() - start
+    done = int(learner.info.get("timesteps", timesteps))
+    if done != timesteps:
+        print(
+            f"note: {args.method} trains in whole rollouts or episodes: asked for {timesteps} "
+            f"robot-steps, trained {done} (config.json records both)",
+            file=sys.stderr,
+        )
     print(
-        f"{args.method}: {timesteps} robot-steps in {seconds:.1f} s "
-        f"({timesteps / seconds:.0f} robot-steps/s); model: {out / 'model.zip'}"
+        f"{args.method}: {done} robot-steps in {seconds:.1f} s "
+        f"({done / seconds:.0f} robot-steps/s); model: {out / 'model.zip'}"
     )
     del learner
     return 0

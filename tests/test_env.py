@@ -49,7 +49,7 @@ def test_budget_from_percentage():
     assert EnvConfig(height=19, width=19, n_robots=7, budget_pct=40).budget_moves == 21
     assert EnvConfig(height=19, width=19, n_robots=7).budget_moves == 21  # default 40%
     assert EnvConfig(height=19, width=19, n_robots=10, budget_pct=40).budget_moves == 14
-    assert EnvConfig(height=3, width=3, n_robots=9, budget_pct=1).budget_moves == 1  # max(1, ·)
+    assert EnvConfig(height=3, width=3, n_robots=8, budget_pct=1).budget_moves == 1  # max(1, ·)
     assert EnvConfig(height=19, width=19, n_robots=7, budget=5).budget_moves == 5
 
 

@@ -370,3 +370,274 @@ def test_update_baseline_only_for_the_shipped_regression_at_full_scale(tmp_path,
         assert info.value.code == 2
         assert message in capsys.readouterr().err
     assert not (tmp_path / "r").exists()
+
+
+def test_a_report_reads_its_own_results_after_both_folders_move(tmp_path):
+    import shutil
+
+    import nbformat
+
+    from suite.report import execute_notebook
+
+    (tmp_path / "one.toml").write_text(SPEC)
+    spec = load_spec("one", tmp_path)
+    home = tmp_path / "home"
+    run_study(
+        "one", results_dir=home / "results", reports_dir=home / "reports", progress=False, spec=spec
+    )
+    moved = tmp_path / "moved"
+    shutil.copytree(home, moved)
+    shutil.rmtree(home)
+    rows = moved / "results" / "one" / "rows.csv"
+    rows.write_text(
+        rows.read_text().splitlines()[0]
+        + "\n"
+        + "\n".join(rows.read_text().splitlines()[1:3])
+        + "\n"
+    )
+    nb = nbformat.read(moved / "reports" / "one.ipynb", as_version=4)
+    execute_notebook(nb, moved / "reports")
+    printed = "".join(
+        o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.outputs
+    )
+    assert printed.startswith("2 rows")  # the moved copy's (edited) rows, not the original's
+    assert not [
+        o for c in nb.cells if c.cell_type == "code" for o in c.outputs if o.output_type == "error"
+    ]
+
+
+# ------------------------------------------------------------------------------------ inputs
+def test_a_world_too_big_for_memory_is_refused_with_the_estimate(monkeypatch):
+    import suite.env.config as config_module
+
+    monkeypatch.setattr(config_module, "machine_memory", lambda: 2**30)
+    with pytest.raises(
+        ValueError, match=r"needs about [0-9.]+ GiB .* more than this machine's 1.0 GiB"
+    ):
+        EnvConfig(height=100, width=100, n_robots=50)
+    EnvConfig(height=19, width=19, n_robots=7)  # a few MiB
+    assert EnvConfig(height=64, width=64, n_robots=100, budget=16).memory_estimate() < 400 * 2**20
+
+
+def _cli(main, args, capsys):
+    with pytest.raises(SystemExit) as info:
+        main(args)
+    assert info.value.code == 2
+    return capsys.readouterr().err
+
+
+@pytest.fixture(scope="module")
+def ppo_global(tmp_path_factory):
+    from suite.train import main as train_main
+
+    out = tmp_path_factory.mktemp("ppo") / "run"
+    train_main(
+        [
+            "--method",
+            "ppo",
+            "--height",
+            "6",
+            "--width",
+            "6",
+            "--robots",
+            "2",
+            "--budget",
+            "3",
+            "--obs-mode",
+            "global",
+            "--timesteps",
+            "1",
+            "--out",
+            str(out),
+            "--no-progress",
+        ]
+    )
+    return out
+
+
+def test_timesteps_record_what_was_trained(ppo_global):
+    info = json.loads((ppo_global / "config.json").read_text())
+    assert info["timesteps_requested"] == 1 and info["timesteps"] >= 128  # one whole rollout
+
+
+def test_models_are_refused_in_worlds_they_do_not_fit(ppo_global, tmp_path, capsys):
+    import shutil
+
+    from suite.evaluate import main as evaluate_main
+
+    base = ["--robots", "2", "--budget", "3", "--episodes", "1", "--no-progress"]
+    model = str(ppo_global / "model.zip")
+    err = _cli(
+        evaluate_main,
+        [
+            "--method",
+            "ppo",
+            "--model",
+            model,
+            "--height",
+            "4",
+            "--width",
+            "9",
+            "--obs-mode",
+            "global",
+            "--out",
+            str(tmp_path / "a.csv"),
+            *base,
+        ],
+        capsys,
+    )
+    assert "global map of 6×6 cells; this world is 4×9" in err
+    err = _cli(
+        evaluate_main,
+        [
+            "--method",
+            "ppo",
+            "--model",
+            model,
+            "--height",
+            "6",
+            "--width",
+            "6",
+            "--obs-mode",
+            "local",
+            "--out",
+            str(tmp_path / "a.csv"),
+            *base,
+        ],
+        capsys,
+    )
+    assert "trained with obs_mode='global'" in err
+    err = _cli(
+        evaluate_main,
+        [
+            "--method",
+            "dqn",
+            "--model",
+            model,
+            "--height",
+            "6",
+            "--width",
+            "6",
+            "--obs-mode",
+            "global",
+            "--out",
+            str(tmp_path / "a.csv"),
+            *base,
+        ],
+        capsys,
+    )
+    assert "was trained by 'ppo', not 'dqn'" in err
+    bare = tmp_path / "bare"
+    bare.mkdir()
+    shutil.copy(model, bare / "model.zip")  # no config.json beside it
+    err = _cli(
+        evaluate_main,
+        [
+            "--method",
+            "dqn",
+            "--model",
+            str(bare / "model.zip"),
+            "--height",
+            "6",
+            "--width",
+            "6",
+            "--obs-mode",
+            "global",
+            "--out",
+            str(tmp_path / "a.csv"),
+            *base,
+        ],
+        capsys,
+    )
+    assert "is not a dqn model" in err
+    junk = tmp_path / "junk.zip"
+    junk.write_text("not a zip")
+    for method in ("ppo", "mf_lstm_dqn"):
+        err = _cli(
+            evaluate_main,
+            [
+                "--method",
+                method,
+                "--model",
+                str(junk),
+                "--height",
+                "6",
+                "--width",
+                "6",
+                "--out",
+                str(tmp_path / "a.csv"),
+                *base,
+            ],
+            capsys,
+        )
+        assert "is not a" in err and "model" in err and "Traceback" not in err
+    assert not (tmp_path / "a.csv").exists()
+
+
+def test_best_episode_needs_the_same_world(tmp_path):
+    from suite.methods import METHODS
+
+    cfg = EnvConfig(height=6, width=6, n_robots=2, budget=3, starts="fixed")
+    learner = METHODS["mf_lstm_dqn"].train(cfg, 1, seed=0, episodes=4, out_dir=tmp_path / "mf")
+    path = tmp_path / "mf" / "model.zip"
+    METHODS["mf_lstm_dqn"].load(path, cfg, solution="best_episode")  # the same world: fine
+    for other in (cfg.replace(budget=5), cfg.replace(height=7), cfg.replace(n_robots=3)):
+        with pytest.raises(ValueError, match="'best_episode' needs the same world"):
+            METHODS["mf_lstm_dqn"].load(path, other, solution="best_episode")
+    del learner
+
+
+def test_outputs_are_never_replaced_without_overwrite(ppo_global, tmp_path, capsys):
+    from suite.evaluate import main as evaluate_main
+    from suite.train import main as train_main
+
+    out = tmp_path / "rows.csv"
+    out.write_text("keep me")
+    base = [
+        "--method",
+        "rw",
+        "--height",
+        "5",
+        "--width",
+        "5",
+        "--robots",
+        "2",
+        "--budget",
+        "2",
+        "--episodes",
+        "1",
+        "--no-progress",
+    ]
+    assert "exists; give another path, or --overwrite" in _cli(
+        evaluate_main, [*base, "--out", str(out)], capsys
+    )
+    assert out.read_text() == "keep me"
+    same = tmp_path / "x.csv"
+    assert "is also --out" in _cli(
+        evaluate_main, [*base, "--out", str(same), "--figure", str(same)], capsys
+    )
+    assert evaluate_main([*base, "--out", str(out), "--overwrite"]) == 0
+    assert out.read_text().startswith("method,")
+    stamp = (ppo_global / "model.zip").stat().st_mtime_ns
+    err = _cli(
+        train_main,
+        [
+            "--method",
+            "ppo",
+            "--height",
+            "6",
+            "--width",
+            "6",
+            "--robots",
+            "2",
+            "--budget",
+            "3",
+            "--timesteps",
+            "1",
+            "--out",
+            str(ppo_global),
+        ],
+        capsys,
+    )
+    assert "already holds a run" in err
+    assert (ppo_global / "model.zip").stat().st_mtime_ns == stamp

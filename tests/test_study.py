@@ -100,7 +100,7 @@ def test_bad_spec_names_the_key(tmp_path):
     with pytest.raises(ValueError, match=r"unknown keys \['seedz'\]"):
         load_spec("bad2", tmp_path)
     (tmp_path / "bad3.toml").write_text(TINY.replace("n_robots = 2", "n_robots = 99"))
-    with pytest.raises(ValueError, match=r"n_robots must be an integer in \[1, 36\]"):
+    with pytest.raises(ValueError, match=r"n_robots must be an integer in \[1, 35\]"):
         load_spec("bad3", tmp_path)
 
 

@@ -6,6 +6,7 @@ import dataclasses
 import json
 import math
 import numbers
+import os
 from dataclasses import dataclass
 from typing import Any, Union
 
@@ -44,6 +45,25 @@ def _require_positive(name: str, value: Any, high: float | None = None) -> None:
         or (high is not None and value > high)
     ):
         raise ValueError(f"{name} must be {allowed}, got {value!r}")
+
+
+#: where the prior's numbers are representable: a lengthscale far below a cell makes Σ the nugget's
+#: identity, far above it overflows the kernel; the variance scales every number of the prior
+LENGTHSCALE_RANGE = (1e-3, 1e3)
+VARIANCE_RANGE = (1e-6, 1e6)
+
+
+def machine_memory() -> int:
+    """Physical memory in bytes (0 where the platform does not say)."""
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (AttributeError, OSError, ValueError):
+        return 0
+
+
+def _require_range(name: str, value: Any, low: float, high: float) -> None:
+    if not _is_number(value) or not math.isfinite(value) or not low <= value <= high:
+        raise ValueError(f"{name} must be a number in [{low:g}, {high:g}], got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -85,7 +105,13 @@ class EnvConfig:
         require_int("height", self.height, 1)
         require_int("width", self.width, 1)
         n_cells = self.height * self.width
-        require_int("n_robots", self.n_robots, 1, n_cells)
+        if n_cells < 2:
+            raise ValueError(
+                f"height × width must be at least 2 cells (a robot needs somewhere to go), got "
+                f"{self.height} × {self.width}"
+            )
+        # start cells are visited at reset: at least one cell must be left to earn anything
+        require_int("n_robots", self.n_robots, 1, n_cells - 1)
         if self.budget is not None and self.budget_pct is not None:
             raise ValueError(
                 f"give budget or budget_pct, not both (got budget={self.budget!r}, "
@@ -97,8 +123,8 @@ class EnvConfig:
             object.__setattr__(self, "budget_pct", 40.0)
         else:
             _require_positive("budget_pct", self.budget_pct, 100)
-        _require_positive("lengthscale", self.lengthscale)
-        _require_positive("variance", self.variance)
+        _require_range("lengthscale", self.lengthscale, *LENGTHSCALE_RANGE)
+        _require_range("variance", self.variance, *VARIANCE_RANGE)
         _require_positive("nugget", self.nugget, 1)
         if self.reward not in REWARDS:
             raise ValueError(f"reward must be one of {REWARDS}, got {self.reward!r}")
@@ -113,6 +139,14 @@ class EnvConfig:
         for name in ("budget_pct", "lengthscale", "variance", "nugget"):
             if getattr(self, name) is not None:
                 object.__setattr__(self, name, float(getattr(self, name)))
+        need, have = self.memory_estimate(), machine_memory()
+        if have and need > have:
+            raise ValueError(
+                f"world: one world of {self.height}×{self.width} cells with {self.n_robots} robots "
+                f"and {self.budget_moves} moves each needs about {need / 2**30:.1f} GiB for its GP "
+                f"state, more than this machine's {have / 2**30:.1f} GiB; use a smaller grid, "
+                "fewer robots or a smaller budget"
+            )
 
     def _checked_starts(self, starts: Any) -> Starts:
         if isinstance(starts, str):
@@ -148,6 +182,19 @@ class EnvConfig:
         return tuple((int(row), int(col)) for row, col in cells)
 
     # ------------------------------------------------------------------------------ derived
+    def memory_estimate(self) -> int:
+        """Bytes one world's GP state takes: per conditioner (the covariance's, and the
+        precision's for ``mi_gain``) two N × C and two C × C float64 arrays, C = the cells an
+        episode can visit; the dense prior on small grids; a step's observations."""
+        n, cap = self.n_cells, min(self.n_robots * (self.budget_moves + 1), self.n_cells)
+        conditioners = 2 if self.reward == "mi_gain" else 1
+        total = conditioners * 8 * (2 * n * cap + 2 * cap * cap)
+        if n <= 1024:  # suite.gp.prior.DENSE_CELLS: Σ and Λ kept dense
+            total += 2 * 8 * n * n
+        per_robot = 3 + (2 * (2 * self.patch_radius + 1) ** 2 if self.obs_mode == "local" else 0)
+        per_robot += n if self.obs_mode == "global" else 0
+        return int(total + 8 * 4 * self.n_robots * per_robot)
+
     @property
     def n_cells(self) -> int:
         """N = height × width."""

@@ -140,7 +140,9 @@ class SB3Learner(Method):
             "world": config.to_dict(),
             "meanfield": {"include_self": meanfield.include_self, "radius": meanfield.radius},
             "hyperparameters": _jsonable(params),
-            "timesteps": int(timesteps),
+            # SB3 trains whole rollouts: what it did, and what was asked
+            "timesteps": int(model.num_timesteps),
+            "timesteps_requested": int(timesteps),
             "seed": int(seed),
             "n_worlds": worlds,
         }
@@ -174,10 +176,39 @@ class SB3Learner(Method):
                 raise ValueError(
                     f"model: {str(path)!r} was trained by {info['method']!r}, not {cls.name!r}"
                 )
+        check_world(info.get("world"), config, path)
         mf = info.get("meanfield", {})
         meanfield = MeanFieldConfig(mf.get("include_self", False), mf.get("radius"))
-        model = cls.algorithm.load(str(path), device="cpu")
+        try:
+            model = cls.algorithm.load(str(path), device="cpu")
+        except Exception as err:  # SB3 raises many kinds for a file that is not its model
+            raise ValueError(
+                f"model: {str(path)!r} is not a {cls.name} model ({type(err).__name__}: {err})"
+            ) from None
         return cls(config, model=model, meanfield=meanfield, info=info)
+
+
+def check_world(trained: dict[str, Any] | None, config: EnvConfig, path: Path) -> None:
+    """Refuse to act in a world whose observations mean something else than in training: another
+    input, patch size, or (global observations, which are a map) another grid."""
+    if not trained:
+        return
+    was = EnvConfig.from_dict(trained)
+    if was.obs_mode != config.obs_mode or (
+        config.obs_mode == "local" and was.patch_radius != config.patch_radius
+    ):
+        raise ValueError(
+            f"model: {str(path)!r} was trained with obs_mode={was.obs_mode!r}"
+            f"{f', patch_radius={was.patch_radius}' if was.obs_mode == 'local' else ''}; this "
+            f"world has obs_mode={config.obs_mode!r}"
+            f"{f', patch_radius={config.patch_radius}' if config.obs_mode == 'local' else ''}"
+        )
+    if config.obs_mode == "global" and (was.height, was.width) != (config.height, config.width):
+        raise ValueError(
+            f"model: {str(path)!r} sees a global map of {was.height}×{was.width} cells; this "
+            f"world is {config.height}×{config.width} (a global-observation model acts only on "
+            "its own grid)"
+        )
 
 
 def _jsonable(params: dict[str, Any]) -> dict[str, Any]:

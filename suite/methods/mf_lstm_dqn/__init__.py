@@ -14,7 +14,13 @@ from suite.env.config import require_int
 from suite.meanfield import MeanFieldConfig
 from suite.methods.base import register
 from suite.methods.mf_lstm_dqn.algorithm import MFLSTMDQN, EpisodeCallback
-from suite.methods.sb3_common import CONFIG_FILE, MODEL_FILE, SB3Learner, _write_json_atomic
+from suite.methods.sb3_common import (
+    CONFIG_FILE,
+    MODEL_FILE,
+    SB3Learner,
+    _write_json_atomic,
+    check_world,
+)
 
 __all__ = ["MFLSTMDQN", "MFLSTMDQNMethod"]
 
@@ -83,6 +89,18 @@ class MFLSTMDQNMethod(SB3Learner):
                 raise ValueError(
                     "solution: 'best_episode' replays fixed paths and needs the start cells they "
                     "began from; use starts='fixed' or explicit starts"
+                )
+            steps, robots = len(best["actions"]), len(best["actions"][0])
+            trained = getattr(model, "config", None)
+            grid = (trained.height, trained.width) if trained is not None else None
+            if (steps, robots) != (config.budget_moves, config.n_robots) or (
+                grid is not None and grid != (config.height, config.width)
+            ):
+                raise ValueError(
+                    f"solution: the stored episode is {robots} robots × {steps} moves"
+                    f"{f' on {grid[0]}×{grid[1]}' if grid else ''}; this world is "
+                    f"{config.n_robots} robots × {config.budget_moves} moves on "
+                    f"{config.height}×{config.width}: 'best_episode' needs the same world"
                 )
         self._t = 0
 
@@ -183,4 +201,5 @@ class MFLSTMDQNMethod(SB3Learner):
         cls, path: str | os.PathLike, config: EnvConfig, solution: str = "policy"
     ) -> MFLSTMDQNMethod:
         model = MFLSTMDQN.load(path)
+        check_world(model.config.to_dict(), config, Path(path))
         return cls(config, model=model, meanfield=model.meanfield, solution=solution)

@@ -461,8 +461,10 @@ class MFLSTMDQN:
             with zipfile.ZipFile(path) as archive:
                 data = json.loads(archive.read("data.json"))
                 weights = torch.load(io.BytesIO(archive.read("policy.pth")), map_location=device)
-        except (zipfile.BadZipFile, KeyError) as err:
-            raise ValueError(f"model: {str(path)!r} is not an MF-LSTM-DQN model ({err})") from None
+        except Exception as err:  # not a zip, another library's zip, a damaged file
+            raise ValueError(
+                f"model: {str(path)!r} is not an MF-LSTM-DQN model ({type(err).__name__}: {err})"
+            ) from None
         mf = data["meanfield"]
         model = cls(
             EnvConfig.from_dict(data["config"]),

@@ -100,7 +100,7 @@ def test_cli_writes_rows_and_prints_summary(tmp_path, capsys):
     "args, message",
     [
         (["--method", "nope"], r"method must be one of"),
-        (["--method", "rw", "--robots", "0"], r"n_robots must be an integer in \[1, 30\]"),
+        (["--method", "rw", "--robots", "0"], r"n_robots must be an integer in \[1, 29\]"),
         (["--method", "rw", "--nugget", "nan"], r"nugget must be a finite number"),
         (["--method", "rw", "--starts", "[[0, 0], [0, 0]]"], r"distinct cells"),
         (["--method", "rw", "--starts", "[[0, 0"], r"starts: not a JSON list"),

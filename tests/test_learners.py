@@ -54,7 +54,7 @@ def test_save_load_round_trip_and_other_team_sizes(name, tmp_path):
     four = SMALL.replace(n_robots=4, starts="random")
     rows = evaluate(four, METHODS[name].load(tmp_path / "model.zip", four), episodes=2, seed=1)
     assert len(rows) == 2 * 4 and np.isfinite(rows["objective"]).all()
-    with pytest.raises(ValueError, match="trained on observations of shape"):
+    with pytest.raises(ValueError, match="was trained with obs_mode='paper'"):
         METHODS[name].load(tmp_path / "model.zip", SMALL.replace(obs_mode="local"))
 
 
@@ -142,7 +142,7 @@ def test_train_and_evaluate_cli(tmp_path, capsys):
         ),
         (
             ["--method", "ppo", "--timesteps", "5", "--lengthscale", "0"],
-            r"lengthscale must be a finite number > 0",
+            r"lengthscale must be a number in \[0.001, 1000\]",
         ),
     ],
 )

@@ -52,7 +52,10 @@ def test_posterior_variance_inside_lookahead_sees_the_plan_and_rolls_back():
         plan.place(0, 2)  # robot 0 east, to (0, 1)
         inside = env.posterior_variance()
         plan.place(1, 0)  # still plannable after the read
+        planned_objective, planned_mask = env.objective(), env.visited_mask()
     assert inside[0, 1] == 0.0 and before[0, 1] > 0
+    assert planned_mask[0, 1] and not env.visited_mask()[0, 1]
+    assert planned_objective > env.objective() == 0.0
     moved = InfoSamplingEnv(cfg)
     moved.reset(seed=0)
     moved._state.visit(1)  # the same visit, made for real
@@ -125,6 +128,13 @@ def test_bad_sweep_values_are_refused_when_the_spec_is_read(old, new, message, t
     (tmp_path / "bad.toml").write_text(SPEC.replace(old, new, 1))
     with pytest.raises(ValueError, match=message):
         load_spec("bad", tmp_path)
+
+
+def test_a_single_robot_count_is_a_sweep_of_one(tmp_path):
+    (tmp_path / "one.toml").write_text(SPEC.replace("episodes = 2", "episodes = 2\nrobots = 3", 1))
+    from suite.study import expand
+
+    assert {c["world"]["n_robots"] for c in expand(load_spec("one", tmp_path), quick=False)} == {3}
 
 
 def test_a_toml_error_names_the_file(tmp_path):

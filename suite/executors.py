@@ -13,6 +13,7 @@ import signal
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 from tqdm import tqdm
@@ -29,24 +30,35 @@ class ItemFailed(RuntimeError):
         self.error = error
 
 
-def _init_worker() -> None:
+class WorkerDied(RuntimeError):
+    """A worker process died (killed, or out of memory); which item it ran is not known, only the
+    ``unfinished`` ones."""
+
+    def __init__(self, unfinished: list[int]) -> None:
+        super().__init__(f"a worker process died; unfinished items {unfinished}")
+        self.unfinished = unfinished
+
+
+def _init_worker(parent: int | None = None) -> None:
     from suite.threads import limit_threads
 
     limit_threads()
-    _die_with_parent()
+    if parent is not None:
+        _die_with_parent(parent)
 
 
-def _die_with_parent() -> None:
+def _die_with_parent(parent: int) -> None:
     """On Linux, ask the kernel to end this worker when its parent dies (PR_SET_PDEATHSIG), so a
     killed study leaves no workers behind."""
     if not sys.platform.startswith("linux"):
         return
     try:
         libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(1, signal.SIGKILL)  # 1 = PR_SET_PDEATHSIG
+        # 1 = PR_SET_PDEATHSIG; a worker is started from the thread that submits (and consumes)
+        done = libc.prctl(ctypes.c_int(1), ctypes.c_ulong(signal.SIGKILL), 0, 0, 0)
     except (OSError, AttributeError):
         return
-    if os.getppid() == 1:  # the parent died before the request took effect
+    if done == 0 and os.getppid() != parent:  # the parent died before the request took effect
         os._exit(1)
 
 
@@ -82,14 +94,21 @@ def execute(
                 bar.update(1)
         else:
             context = multiprocessing.get_context("spawn")
-            pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker)
+            pool = ProcessPoolExecutor(
+                workers, mp_context=context, initializer=_init_worker, initargs=(os.getpid(),)
+            )
             try:
                 futures = {pool.submit(fn, item): i for i, item in enumerate(items)}
+                finished: set[int] = set()
                 for future in as_completed(futures):
                     try:
                         result = future.result()
+                    except BrokenProcessPool as err:  # every unfinished item fails with it
+                        unfinished = sorted(set(futures.values()) - finished)
+                        raise WorkerDied(unfinished) from err
                     except Exception as err:
                         raise ItemFailed(futures[future], err) from err
+                    finished.add(futures[future])
                     yield result
                     bar.update(1)
             finally:
@@ -144,5 +163,5 @@ def _ray(
 
 
 def _ray_call(fn: Callable[[Any], Any], item: Any) -> Any:
-    _init_worker()
+    _init_worker(None)
     return fn(item)

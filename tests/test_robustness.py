@@ -64,6 +64,29 @@ def test_posterior_variance_inside_lookahead_sees_the_plan_and_rolls_back():
     env.step({"robot_0": 4, "robot_1": 0})  # and the episode goes on
 
 
+@pytest.mark.parametrize("lengthscale", [0.7, 1.0, 1.5, 2.0])
+def test_visited_cells_stay_exactly_zero_inside_a_lookahead(lengthscale):
+    cfg = EnvConfig(
+        height=6,
+        width=6,
+        n_robots=2,
+        budget=3,
+        starts=((0, 0), (5, 5)),
+        obs_mode="global",
+        lengthscale=lengthscale,
+    )
+    env = InfoSamplingEnv(cfg)
+    env.reset(seed=0)
+    env.step({"robot_0": 2, "robot_1": 0})
+    with env.lookahead() as plan:
+        plan.place(0, 2)
+        var = env.posterior_variance()
+        assert (var[env.visited_mask()] == 0.0).all()
+        assert (
+            np.isfinite(env.posterior_std()).all() and np.isfinite(env._observation_array()).all()
+        )
+
+
 def test_vectorised_batch_checks_variances_as_the_env_does(monkeypatch):
     cfg = EnvConfig(height=5, width=5, n_robots=2, budget=3, obs_mode="local")
     batch = WorldBatch(cfg, 2)
@@ -144,6 +167,60 @@ def test_a_toml_error_names_the_file(tmp_path):
 
 
 # ---------------------------------------------------------------------------------- executors
+def _dies(item):
+    if item == 3:
+        os._exit(9)  # as the kernel's OOM killer would end it
+    time.sleep(0.3)
+    return item
+
+
+def test_a_dead_worker_is_reported_as_such(tmp_path):
+    from suite.executors import WorkerDied
+
+    with pytest.raises(WorkerDied, match="a worker process died") as info:
+        list(execute(_dies, list(range(6)), workers=2, progress=False))
+    assert 3 in info.value.unfinished
+
+
+def test_a_cell_key_that_looks_like_a_number_stays_a_key(tmp_path, monkeypatch):
+    import pandas as pd
+
+    import suite.study.store as store_module
+    from suite.study.store import CellStore
+
+    monkeypatch.setattr(store_module, "cell_key", lambda cell: cell["k"])  # keys chosen here
+
+    store = CellStore(tmp_path / "cells")
+    for key in ("4e88510255179688", "595349293026e226", "0000000000001234"):
+        rows = pd.DataFrame({"study": ["s"], "cell": [key], "value": [1.5]})
+        store.write(key, {"k": key}, rows, 0.1)
+        assert store.check(key, {"k": key}) is None
+        assert store.read(key)[0]["cell"].tolist() == [key]
+
+
+def test_non_ascii_rows_verify_under_an_ascii_locale(tmp_path):
+    """Rows are written and hashed as UTF-8 whatever the locale (here plain ASCII, no UTF-8 mode)."""
+    script = (
+        "import sys, pandas as pd\n"
+        "import suite.study.store as s\n"
+        "s.cell_key = lambda cell: 'abc'\n"
+        "store = s.CellStore(__import__('pathlib').Path(sys.argv[1]))\n"
+        "rows = pd.DataFrame({'study': ['s'], 'cell': ['abc'], 'label': ['MF \\u00d7 \\u2265']})\n"
+        "store.write('abc', {'k': 1}, rows, 0.1)\n"
+        "print(store.check('abc', {'k': 1}), store.read('abc')[0]['label'][0] == 'MF \\u00d7 \\u2265')\n"
+    )
+    env = dict(os.environ, LC_ALL="C", LANG="C", PYTHONCOERCECLOCALE="0", PYTHONUTF8="0")
+    out = subprocess.run(
+        [sys.executable, "-X", "utf8=0", "-c", script, str(tmp_path / "cells")],
+        env=env,
+        capture_output=True,
+        text=True,
+        encoding="utf-8",
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["None", "True"]
+
+
 def _slow_or_failing(item):
     if item == 2:
         raise RuntimeError("cell 2 is broken")

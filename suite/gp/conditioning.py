@@ -163,6 +163,7 @@ class IncrementalConditioner:
         cross = self._cross(np.arange(self.n_cells))
         out = self._diag - np.einsum("ij,ij->j", cross, cross)
         out[np.asarray(self.pending, dtype=np.intp)] = 0.0
+        out[self._in_s] = 0.0  # conditioned-on cells stay exactly 0, not −1e-50
         return out
 
     def _whitened_pending(self) -> tuple[np.ndarray, np.ndarray]:

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from suite.executors import ItemFailed, execute
+from suite.executors import ItemFailed, WorkerDied, execute
 from suite.io import write_csv_atomic, write_text_atomic
 from suite.study.cells import run_cell
 from suite.study.spec import StudySpec, cell_key, expand, load_spec
@@ -56,6 +56,13 @@ def run_study(
             run_cell, todo, workers, executor, address, progress, spec.name
         ):
             store.write(key, next(c for c, k in zip(cells, keys) if k == key), rows, wall)
+    except WorkerDied as died:
+        done = sum(store.check(k, c) is None for c, k in zip(cells, keys))
+        raise CellFailed(
+            f"{spec.name}: a worker process died (killed, or out of memory) while "
+            f"{len(died.unfinished)} cells were unfinished; the {done} finished cells are kept, "
+            "and a rerun resumes from them (with fewer --workers if memory ran out)."
+        ) from died
     except ItemFailed as failed:
         cell = todo[failed.index]
         done = sum(store.check(k, c) is None for c, k in zip(cells, keys))

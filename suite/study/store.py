@@ -24,6 +24,8 @@ from suite.io import write_text_atomic
 from suite.study.spec import cell_key
 
 PACKAGE = Path(__file__).resolve().parents[1]
+#: columns read as text: a key such as "4e88510255179688" must not become a float
+TEXT_COLUMNS = {"cell": str, "study": str}
 
 
 @functools.lru_cache(maxsize=1)
@@ -87,7 +89,7 @@ class CellStore:
         if hashlib.sha256(data).hexdigest() != recorded[3]:
             return "damaged: the rows file does not have the recorded checksum"
         try:
-            rows = pd.read_csv(io.BytesIO(data))
+            rows = pd.read_csv(io.BytesIO(data), dtype=TEXT_COLUMNS)
         except (ValueError, pd.errors.ParserError):
             return "damaged: the rows file does not parse"
         if len(rows) != recorded[2] or "cell" not in rows or not (rows["cell"] == key).all():
@@ -114,4 +116,5 @@ class CellStore:
     def read(self, key: str) -> tuple[pd.DataFrame, float]:
         """(rows, wall seconds) of a stored cell."""
         csv_path, marker = self._paths(key)
-        return pd.read_csv(csv_path), float(json.loads(marker.read_text())["wall_seconds"])
+        rows = pd.read_csv(csv_path, dtype=TEXT_COLUMNS)
+        return rows, float(json.loads(marker.read_text())["wall_seconds"])

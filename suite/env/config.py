@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import numbers
@@ -53,6 +54,7 @@ LENGTHSCALE_RANGE = (1e-3, 1e3)
 VARIANCE_RANGE = (1e-6, 1e6)
 
 
+@functools.lru_cache(maxsize=1)
 def machine_memory() -> int:
     """Physical memory in bytes (0 where the platform does not say)."""
     try:

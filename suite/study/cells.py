@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 import json
 import time
 from collections.abc import Sequence
@@ -47,7 +46,7 @@ def _evaluate_cell(cell: dict[str, Any], config: EnvConfig) -> pd.DataFrame:
             evaluate(config, method, int(cell["episodes"]), seed, extra=extra), config
         )
     assert train is not None
-    hyper = copy.deepcopy(cell.get("hyperparameters") or {})  # SB3 edits policy_kwargs in place
+    hyper = cell.get("hyperparameters") or {}  # the learners copy it (SB3 edits policy_kwargs)
     per_episode = config.n_robots * config.budget_moves
     cls: Any = METHODS[method]
     start = time.perf_counter()
@@ -110,7 +109,7 @@ def _convergence_cell(cell: dict[str, Any], config: EnvConfig) -> pd.DataFrame:
         episodes * config.n_robots * config.budget_moves,
         seed=int(cell["seed"]),
         episodes=episodes,
-        hyperparameters=copy.deepcopy(cell.get("hyperparameters") or {}),
+        hyperparameters=cell.get("hyperparameters") or {},
         callback=log.append,
     )
     columns = config_columns(config)

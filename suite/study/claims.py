@@ -23,8 +23,8 @@ import pandas as pd
 from suite.plotting import config_from_row, residual_variance
 from suite.stats import CI_LABEL, diff_ci, mean_ci, probability_of_improvement, verdict_of
 from suite.study.figures import (
-    INPUT_ORDER,
     INPUTS,
+    input_modes,
     label_of,
     label_order,
     learns,
@@ -120,14 +120,18 @@ def claims_table(records: list[dict[str, Any]]) -> pd.DataFrame:
     )
 
 
-def _learner_modes(rows: pd.DataFrame, method: str = "mf_lstm_dqn") -> list[str]:
-    present = set(rows.loc[rows["method"] == method, "obs_mode"].dropna())
-    return [m for m in INPUT_ORDER if m in present]
+def _learner_modes(rows: pd.DataFrame) -> list[str]:
+    return input_modes(rows[rows["method"] == "mf_lstm_dqn"])
 
 
-def _ci(values: np.ndarray) -> dict[str, Any]:
-    point, low, high = mean_ci(np.asarray(values, float))
-    return {"mean": point, "ci_low": low, "ci_high": high, "interval": CI_LABEL}
+def _ci(values: Any) -> tuple[float, dict[str, Any]]:
+    """(mean over seeds, its interval for a record's detail); a non-finite value (a max/min over
+    a robot that earned nothing) gives (inf, no interval)."""
+    x = np.asarray(values, float)
+    if not np.isfinite(x).all():
+        return float("inf"), {"ci_low": float("nan"), "ci_high": float("nan"), "interval": CI_LABEL}
+    point, low, high = mean_ci(x)
+    return point, {"ci_low": low, "ci_high": high, "interval": CI_LABEL}
 
 
 # ------------------------------------------------------------------------------------ Fig. 2
@@ -159,12 +163,12 @@ def _uncertainty(rows: pd.DataFrame) -> list[dict[str, Any]]:
         e, t = per_seed.loc[early], per_seed.loc[trained]
         seeds = sorted(set(e.index) & set(t.index))
         diff = (t.loc[seeds] - e.loc[seeds]).to_numpy()
-        ci = _ci(diff)
+        mean, ci = _ci(diff)
         out.append(
             record(
                 f"After training, {label} leaves less residual uncertainty than early in training",
                 "mean residual posterior variance, trained − early (mean over seeds)",
-                ci["mean"],
+                mean,
                 0.0,
                 verdict_of(ci["ci_low"], ci["ci_high"], 0.0, above=False),
                 input=mode,
@@ -174,7 +178,7 @@ def _uncertainty(rows: pd.DataFrame) -> list[dict[str, Any]]:
                 early_residual=float(e.loc[seeds].mean()),
                 trained_residual=float(t.loc[seeds].mean()),
                 seeds=len(seeds),
-                **{k: v for k, v in ci.items() if k != "mean"},
+                **ci,
             )
         )
         mf_obj = (
@@ -189,13 +193,13 @@ def _uncertainty(rows: pd.DataFrame) -> list[dict[str, Any]]:
         common = sorted(set(mf_obj.index) & set(sspg.index))
         if common:
             ratio = (mf_obj.loc[common] / sspg.loc[common]).to_numpy()
-            ci = _ci(ratio)
+            mean, ci = _ci(ratio)
             out.append(
                 record(
                     f"Trained {label} collects an objective comparable to SSPG's "
                     f"(at least {COMPARABLE:.0%} of it)",
                     "objective of trained MF-LSTM-DQN / SSPG's, per seed (mean over seeds)",
-                    ci["mean"],
+                    mean,
                     COMPARABLE,
                     verdict_of(ci["ci_low"], ci["ci_high"], COMPARABLE),
                     input=mode,
@@ -203,7 +207,7 @@ def _uncertainty(rows: pd.DataFrame) -> list[dict[str, Any]]:
                     mf_objective=float(mf_obj.loc[common].mean()),
                     sspg_objective=float(sspg.loc[common].mean()),
                     seeds=len(common),
-                    **{k: v for k, v in ci.items() if k != "mean"},
+                    **ci,
                 )
             )
     return out
@@ -269,7 +273,7 @@ def _convergence(rows: pd.DataFrame) -> list[dict[str, Any]]:
             after = seed_rows[seed_rows["episode"] >= p]
             robots = after.groupby("robot")["robot_return"].mean()
             spreads.append(robots.max() / robots.min() if robots.min() > 0 else np.inf)
-        ci = _ci(np.array(plateaus, float))
+        mean, ci = _ci(np.array(plateaus, float))
         if ci["ci_low"] > PLATEAU_LIMIT:
             verdict = "refuted"
         elif ci["ci_high"] <= PLATEAU_LIMIT and total >= PLATEAU_MIN_TRAINING:
@@ -288,7 +292,7 @@ def _convergence(rows: pd.DataFrame) -> list[dict[str, Any]]:
                 f"plateau episode: the first after which the {window}-episode mean team return "
                 "stays within 5% of its final level (or 4 standard errors of that mean, if wider; "
                 "mean over seeds)",
-                ci["mean"],
+                mean,
                 PLATEAU_LIMIT,
                 verdict,
                 input=mode,
@@ -300,30 +304,20 @@ def _convergence(rows: pd.DataFrame) -> list[dict[str, Any]]:
                 rule=f"confirmed if the interval lies at or below {PLATEAU_LIMIT:.0f} (a third "
                 f"past 1,500) and training ran ≥ {PLATEAU_MIN_TRAINING} episodes; refuted if "
                 "it lies above",
-                **{k: v for k, v in ci.items() if k != "mean"},
+                **ci,
             )
         )
-        finite = np.array(spreads, float)
-        ci = (
-            _ci(finite)
-            if np.isfinite(finite).all()
-            else {
-                "mean": float("inf"),
-                "ci_low": float("nan"),
-                "ci_high": float("nan"),
-                "interval": CI_LABEL,
-            }
-        )
+        mean, ci = _ci(spreads)
         out.append(
             record(
                 f"At the plateau, {label}'s robots' rewards differ by up to 50% (fixed starts)",
                 "max / min of the robots' mean rewards after the plateau (mean over seeds)",
-                ci["mean"],
+                mean,
                 PAPER["plateau_spread"],
                 verdict_of(ci["ci_low"], ci["ci_high"], PAPER["plateau_spread"], above=False),
                 input=mode,
                 spread_by_seed=[float(s) for s in spreads],
-                **{k: v for k, v in ci.items() if k != "mean"},
+                **ci,
             )
         )
     return out
@@ -448,17 +442,6 @@ def _distribution(rows: pd.DataFrame) -> list[dict[str, Any]]:
     medians = medians.reset_index()
     out = []
 
-    def stat(sub: pd.DataFrame) -> dict[str, Any]:
-        values = sub["max_over_min"].to_numpy(float)
-        if np.isfinite(values).all():
-            return _ci(values)
-        return {
-            "mean": float("inf"),
-            "ci_low": float("nan"),
-            "ci_high": float("nan"),
-            "interval": CI_LABEL,
-        }
-
     sspg = medians[medians["method"] == "sspg"].set_index("seed")["max_over_min"]
     statistic = (
         "median over episodes of the within-episode max/min of robots' rewards (mean over seeds)"
@@ -466,12 +449,12 @@ def _distribution(rows: pd.DataFrame) -> list[dict[str, Any]]:
     for mode in _learner_modes(rows):
         sub = medians[(medians["method"] == "mf_lstm_dqn") & (medians["obs_mode"] == mode)]
         label = label_of("mf_lstm_dqn", mode)
-        ci = stat(sub)
+        mean, ci = _ci(sub["max_over_min"])
         out.append(
             record(
                 f"Under {label} robots' rewards in an episode vary by at most 2.5×",
                 statistic,
-                ci["mean"],
+                mean,
                 PAPER["mf_ratio"],
                 verdict_of(ci["ci_low"], ci["ci_high"], PAPER["mf_ratio"], above=False),
                 input=mode,
@@ -479,7 +462,7 @@ def _distribution(rows: pd.DataFrame) -> list[dict[str, Any]]:
                 p90_by_seed=[
                     float(p90[k]) for k in p90.index if k[1] == "mf_lstm_dqn" and k[2] == mode
                 ],
-                **{k: v for k, v in ci.items() if k != "mean"},
+                **ci,
             )
         )
         if len(sspg):
@@ -498,17 +481,17 @@ def _distribution(rows: pd.DataFrame) -> list[dict[str, Any]]:
                 )
             )
     if len(sspg):
-        ci = stat(medians[medians["method"] == "sspg"])
+        mean, ci = _ci(sspg)
         out.append(
             record(
                 "Under SSPG robots' rewards in an episode vary by up to 6×",
                 statistic,
-                ci["mean"],
+                mean,
                 PAPER["sspg_ratio"],
                 verdict_of(ci["ci_low"], ci["ci_high"], PAPER["sspg_ratio"], above=False),
                 by_seed=sspg.tolist(),
                 p90_by_seed=[float(p90[k]) for k in p90.index if k[1] == "sspg"],
-                **{k: v for k, v in ci.items() if k != "mean"},
+                **ci,
             )
         )
     return out

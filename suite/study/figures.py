@@ -85,9 +85,17 @@ def scenario_of(row: pd.Series) -> str:
     return f"{int(row['budget_moves'])} moves per robot"
 
 
+def scenarios(rows: pd.DataFrame) -> pd.Series:
+    """``scenario_of`` for every row, formatted once per budget value."""
+    pct, moves = rows["budget_pct"], rows["budget_moves"]
+    team = pct.map({v: f"team budget {float(v):g}%" for v in pct.dropna().unique()})
+    per_robot = moves.map({v: f"{int(v)} moves per robot" for v in moves.dropna().unique()})
+    return team.where(pct.notna(), per_robot)
+
+
 def team_table(rows: pd.DataFrame) -> pd.DataFrame:
     """One row per method × input × robots × budget × seed × episode (× training length)."""
-    rows = rows.assign(label=labels(rows), scenario=rows.apply(scenario_of, axis=1))
+    rows = rows.assign(label=labels(rows), scenario=scenarios(rows))
     keys = ["method", "label", "obs_mode", "scenario", "n_robots", "budget_moves", "seed"]
     keys += ["episode"] + (["train_episodes"] if "train_episodes" in rows else [])
     agg = {"objective": ("objective", "first"), "team_return": ("team_return", "first")}
@@ -202,7 +210,8 @@ def quadratic_share(x: np.ndarray, y: np.ndarray) -> dict[str, float]:
     return out | {"q": float(q), "q_low": float(q - half), "q_high": float(q + half), "dof": dof}
 
 
-def _modes(rows: pd.DataFrame) -> list[str]:
+def input_modes(rows: pd.DataFrame) -> list[str]:
+    """The learner inputs present in ``rows``, the paper's first."""
     present = set(rows["obs_mode"].dropna()) if "obs_mode" in rows else set()
     return [m for m in INPUT_ORDER if m in present]
 
@@ -210,7 +219,7 @@ def _modes(rows: pd.DataFrame) -> list[str]:
 def _scaling(rows: pd.DataFrame) -> tuple[plt.Figure, str]:
     fig, ax = plt.subplots(figsize=(6.2, 4.2))
     palette = sns.color_palette("colorblind", 3)
-    for i, mode in enumerate(_modes(rows)):
+    for i, mode in enumerate(input_modes(rows)):
         sub = rows[rows["obs_mode"] == mode]
         x, y = sub["n_robots"].to_numpy(float), sub["seconds_per_episode"].to_numpy(float) * 1e3
         fit = quadratic_share(x, y)
@@ -270,7 +279,7 @@ def plateau_episode(team_returns: np.ndarray, window: int, tolerance: float = 0.
 
 
 def _convergence(rows: pd.DataFrame) -> tuple[plt.Figure, str]:
-    modes = _modes(rows)
+    modes = input_modes(rows)
     last = int(rows["episode"].max())
     window = smoothing_window(last)
     fig, axes = plt.subplots(
@@ -359,7 +368,8 @@ def _comparison(rows: pd.DataFrame) -> tuple[plt.Figure, str]:
 
 def within_episode_ratio(rows: pd.DataFrame) -> pd.DataFrame:
     """Per label × seed × episode: max/min of the robots' rewards (inf when min ≤ 0)."""
-    rows = rows.assign(label=labels(rows))
+    if "label" not in rows:
+        rows = rows.assign(label=labels(rows))
 
     def ratio(s: pd.Series) -> float:
         return float(s.max() / s.min()) if s.min() > 0 else float("inf")

@@ -57,7 +57,7 @@ def run_study(
         ):
             store.write(key, next(c for c, k in zip(cells, keys) if k == key), rows, wall)
     except WorkerDied as died:
-        done = sum(store.check(k, c) is None for c, k in zip(cells, keys))
+        done = store.finished(cells, keys)
         raise CellFailed(
             f"{spec.name}: a worker process died (killed, or out of memory) while "
             f"{len(died.unfinished)} cells were unfinished; the {done} finished cells are kept, "
@@ -65,7 +65,7 @@ def run_study(
         ) from died
     except ItemFailed as failed:
         cell = todo[failed.index]
-        done = sum(store.check(k, c) is None for c, k in zip(cells, keys))
+        done = store.finished(cells, keys)
         raise CellFailed(
             f"{spec.name}: cell {cell_key(cell)} ({cell['method']}, seed {cell['seed']}, "
             f"{cell['world']['n_robots']} robots, obs_mode {cell['world']['obs_mode']!r}) failed: "

@@ -261,25 +261,17 @@ def _cells_of(
     spec: StudySpec, scale: dict[str, Any], config: EnvConfig, seed: int, first: bool
 ) -> list[dict[str, Any]]:
     base = {"study": spec.name, "kind": spec.kind, "world": config.to_dict(), "seed": seed}
-    if spec.kind == "scaling":
-        return [
-            base
-            | {
-                "method": "mf_lstm_dqn",
-                "hyperparameters": resolved_hyperparameters(spec, "mf_lstm_dqn"),
-                "warmup_episodes": int(scale.get("warmup_episodes", 32)),
-                "timed_episodes": int(scale.get("timed_episodes", 64)),
-            }
-        ]
-    if spec.kind == "convergence":
-        return [
-            base
-            | {
-                "method": "mf_lstm_dqn",
-                "hyperparameters": resolved_hyperparameters(spec, "mf_lstm_dqn"),
-                "train_episodes": int(scale["train_episodes"]),
-            }
-        ]
+    if spec.kind in ("scaling", "convergence"):  # one MF-LSTM-DQN run per cell
+        run: dict[str, Any] = {
+            "method": "mf_lstm_dqn",
+            "hyperparameters": resolved_hyperparameters(spec, "mf_lstm_dqn"),
+        }
+        if spec.kind == "scaling":
+            run["warmup_episodes"] = int(scale.get("warmup_episodes", 32))
+            run["timed_episodes"] = int(scale.get("timed_episodes", 64))
+        else:
+            run["train_episodes"] = int(scale["train_episodes"])
+        return [base | run]
     cells = []
     for method in scale.get("methods", []):
         learns = METHODS[method].learns

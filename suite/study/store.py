@@ -26,6 +26,8 @@ from suite.study.spec import cell_key
 PACKAGE = Path(__file__).resolve().parents[1]
 #: columns read as text: a key such as "4e88510255179688" must not become a float
 TEXT_COLUMNS = {"cell": str, "study": str}
+#: how ``check`` begins the reason for a cell made by other code
+STALE = "made by other code"
 
 
 @functools.lru_cache(maxsize=1)
@@ -49,6 +51,8 @@ class CellStore:
     redone: dict[str, str] = field(default_factory=dict)
     #: keys of cells made by other code and kept because ``reuse_stale`` was given
     stale_reused: list[str] = field(default_factory=list)
+    #: rows of the cells ``check`` verified, so that ``read`` does not parse them again
+    _verified: dict[str, pd.DataFrame] = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
         self.folder.mkdir(parents=True, exist_ok=True)
@@ -94,11 +98,18 @@ class CellStore:
             return "damaged: the rows file does not parse"
         if len(rows) != recorded[2] or "cell" not in rows or not (rows["cell"] == key).all():
             return "mismatched: the rows are not this cell's"
+        self._verified[key] = rows
         if record.get("code") != code_fingerprint():
-            if not self.reuse_stale:
-                return f"made by other code ({record.get('code')}, now {code_fingerprint()})"
-            self.stale_reused.append(key)
+            return f"{STALE} ({record.get('code')}, now {code_fingerprint()})"
         return None
+
+    def usable(self, why: str | None) -> bool:
+        """Whether a cell ``check`` said ``why`` of is reused: verified, or stale on purpose."""
+        return why is None or (self.reuse_stale and why.startswith(STALE))
+
+    def finished(self, cells: list[dict[str, Any]], keys: list[str]) -> int:
+        """How many of the cells are stored and reusable."""
+        return sum(self.usable(self.check(k, c)) for c, k in zip(cells, keys))
 
     def todo(self, cells: list[dict[str, Any]], keys: list[str]) -> list[dict[str, Any]]:
         """The cells to run: missing ones, and stored ones that fail ``check`` (recorded in
@@ -106,9 +117,11 @@ class CellStore:
         out = []
         for cell, key in zip(cells, keys):
             why = self.check(key, cell)
-            if why is None:
+            if self.usable(why):
+                if why is not None:
+                    self.stale_reused.append(key)
                 continue
-            if why != "missing":
+            if why is not None and why != "missing":
                 self.redone[key] = why
             out.append(cell)
         return out
@@ -116,5 +129,7 @@ class CellStore:
     def read(self, key: str) -> tuple[pd.DataFrame, float]:
         """(rows, wall seconds) of a stored cell."""
         csv_path, marker = self._paths(key)
-        rows = pd.read_csv(csv_path, dtype=TEXT_COLUMNS)
+        rows = self._verified.pop(key, None)
+        if rows is None:  # written in this run
+            rows = pd.read_csv(csv_path, dtype=TEXT_COLUMNS)
         return rows, float(json.loads(marker.read_text())["wall_seconds"])

@@ -162,3 +162,35 @@ def test_learner_cannot_act_untrained():
         METHODS["ppo"](SMALL)
     env = InfoSamplingEnv(SMALL)
     env.reset(seed=0)
+
+
+def test_recurrent_ppo_sequence_path_matches_sb3_contrib_loop():
+    """The LSTM over a whole training sequence (episodes starting at most at its first step) gives
+    sb3-contrib's step-by-step loop's outputs, final states and gradients, on many random cases;
+    a sequence with an episode start inside it takes the loop itself."""
+    import torch as th
+    from sb3_contrib.common.recurrent.policies import RecurrentActorCriticPolicy as Loop
+
+    from suite.methods.recurrent_ppo import SequenceLstmPolicy as Fast
+
+    gen = th.Generator().manual_seed(0)
+    for case in range(60):
+        n_seq, length = (
+            int(th.randint(1, 9, (1,), generator=gen)),
+            int(th.randint(1, 30, (1,), generator=gen)),
+        )
+        lstm = th.nn.LSTM(5, 7)
+        feats = th.randn(n_seq * length, 5, generator=gen, requires_grad=True)
+        states = (th.randn(1, n_seq, 7, generator=gen), th.randn(1, n_seq, 7, generator=gen))
+        starts = th.zeros(n_seq, length)
+        starts[:, 0] = (th.rand(n_seq, generator=gen) < 0.5).float()
+        if case % 5 == 0 and length > 2:
+            starts[0, length // 2] = 1.0  # an episode starting mid-sequence
+        results = []
+        for policy in (Loop, Fast):
+            out, (h, c) = policy._process_sequence(feats, states, starts.reshape(-1), lstm)
+            loss = out.square().sum() + h.sum() + c.square().sum()
+            results.append([out, h, c, *th.autograd.grad(loss, [feats, *lstm.parameters()])])
+        for a, b in zip(*results):
+            assert a.shape == b.shape
+            th.testing.assert_close(a, b, rtol=1e-4, atol=1e-5)

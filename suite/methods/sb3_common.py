@@ -20,6 +20,7 @@ import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.logger import Logger
+from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.vec_env import VecMonitor
 
 from suite.env import EnvConfig, InfoSamplingEnv
@@ -53,7 +54,7 @@ class SB3Learner(Method):
 
     learns = True
     algorithm: ClassVar[type[BaseAlgorithm]]
-    policy: ClassVar[str] = "MlpPolicy"
+    policy: ClassVar[str | type[BasePolicy]] = "MlpPolicy"
     hyperparameters: ClassVar[dict[str, Any]] = {}
     n_worlds: ClassVar[int] = 4
 

@@ -6,6 +6,7 @@ fills a temporary file in the same folder, renamed over the target only once it 
 
 from __future__ import annotations
 
+import gzip
 import json
 import os
 import tempfile
@@ -56,6 +57,20 @@ def write_json_atomic(path: str | os.PathLike, data: Any) -> Path:
     return write_text_atomic(path, json.dumps(data, indent=2, default=repr))
 
 
+def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically."""
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+    return Path(path)
+
+
+def gzip_csv(frame: pd.DataFrame) -> bytes:
+    """A DataFrame as gzip-compressed CSV, the same bytes for the same rows (no time stamp)."""
+    return gzip.compress(frame.to_csv(index=False).encode("utf-8"), mtime=0)
+
+
 def write_csv_atomic(frame: pd.DataFrame, path: str | os.PathLike) -> Path:
-    """Write a DataFrame as CSV, atomically."""
+    """Write a DataFrame as CSV, atomically; gzip-compressed when ``path`` ends in ``.gz``."""
+    if str(path).endswith(".gz"):
+        return write_bytes_atomic(path, gzip_csv(frame))
     return write_text_atomic(path, frame.to_csv(index=False))

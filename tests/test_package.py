@@ -65,7 +65,6 @@ def wheel(tmp_path_factory):
     return path
 
 
-@pytest.mark.slow
 def test_the_wheel_holds_studies_baseline_bench_and_licence(wheel):
     names = set(zipfile.ZipFile(wheel).namelist())
     studies = {f"suite/studies/{p.name}" for p in STUDIES_DIR.glob("*.toml")}
@@ -76,7 +75,6 @@ def test_the_wheel_holds_studies_baseline_bench_and_licence(wheel):
     assert not any(n.startswith(("results/", "reports/", "studies/", "tests/")) for n in names)
 
 
-@pytest.mark.slow
 def test_the_installed_package_runs_from_an_empty_folder(wheel, tmp_path):
     site, empty = tmp_path / "site", tmp_path / "empty"
     subprocess.run(
@@ -106,7 +104,7 @@ def test_the_installed_package_runs_from_an_empty_folder(wheel, tmp_path):
     (empty / "studies").mkdir()
     (empty / "studies" / "tiny.toml").write_text(TINY)
     study("tiny", "--quick", "--no-report", "--no-progress")
-    assert (empty / "results" / "tiny" / "quick" / "rows.csv").is_file()
+    assert (empty / "results" / "tiny" / "quick" / "rows.csv.gz").is_file()
     assert sorted(site.rglob("*")) == installed  # nothing written into the installed package
     check = "import suite.study.baseline as b; print(b.BASELINE, b.BASELINE.is_file())"
     found = subprocess.run(

@@ -37,7 +37,7 @@ def _run(folder):
     out = run_study(
         "regression", quick=True, workers=2, results_dir=folder, reports_dir=None, progress=False
     )
-    return pd.read_csv(out / "rows.csv")
+    return pd.read_csv(out / "rows.csv.gz")
 
 
 @pytest.fixture(scope="module")

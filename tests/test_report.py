@@ -24,6 +24,7 @@ kind = "evaluate"
 check = "distribution"
 figure = "Fig. 6"
 claim = "Rewards vary up to 2.5×."
+deviations = ["a team budget, not one per robot", "timed on a CPU core, not a GPU"]
 
 [world]
 n_robots = 2
@@ -70,7 +71,7 @@ CLAIMS = [
 
 
 def _results(folder, scale):
-    """rows.csv (budget unset: NaN; one row's nugget inf, a value no real run has), meta.json
+    """rows.csv.gz (budget unset: NaN; one row's nugget inf, a value no real run has), meta.json
     and claims.json, as the runner writes them."""
     folder.mkdir(parents=True)
     config = config_columns(EnvConfig(n_robots=2, budget_pct=50.0))
@@ -80,7 +81,7 @@ def _results(folder, scale):
             {"method": "sspg", **config, "nugget": math.inf, "objective": 20.1},
         ]
     )
-    rows.to_csv(folder / "rows.csv", index=False)
+    rows.to_csv(folder / "rows.csv.gz", index=False)
     meta = {
         "scale": scale,
         "seeds": 2,
@@ -163,6 +164,13 @@ def _fd_output():
             printed.append(f.read().decode(errors="replace"))
             f.close()
         printed[:] = ["\n".join(printed)]
+
+
+def test_the_report_states_where_the_study_departs_from_the_paper(report):
+    _, _, parsed, _, _ = report
+    text = " ".join(parsed.text)
+    assert "Where this study departs from the paper" in text
+    assert "a team budget, not one per robot" in text and "timed on a CPU core, not a GPU" in text
 
 
 def test_html_shows_outputs_and_no_code(report):

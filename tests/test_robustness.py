@@ -1,6 +1,7 @@
 """Robustness: each failure of issue 10, reproduced, and refused or handled."""
 
 import glob
+import gzip
 import json
 import os
 import signal
@@ -11,6 +12,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from suite.env import EnvConfig, InfoSamplingEnv, world_batch
@@ -122,7 +124,8 @@ def test_training_without_an_output_folder_leaves_nothing_in_the_temp_dir(
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
     cfg = EnvConfig(height=5, width=5, n_robots=2, budget=3)
     METHODS[method].train(cfg, {"episodes": 3}, seed=0)
-    assert glob.glob(str(tmp_path / "SB3-*")) == [] and list(tmp_path.iterdir()) == []
+    left = [p.name for p in tmp_path.iterdir() if not p.name.startswith("torchinductor_")]
+    assert glob.glob(str(tmp_path / "SB3-*")) == [] and left == []  # (torch's own cache is kept)
 
 
 # ------------------------------------------------------------------------------------ studies
@@ -180,7 +183,6 @@ def test_a_dead_worker_is_reported_as_such(tmp_path):
 
 
 def test_a_cell_key_that_looks_like_a_number_stays_a_key(tmp_path, monkeypatch):
-    import pandas as pd
 
     import suite.study.store as store_module
     from suite.study.store import CellStore
@@ -355,9 +357,8 @@ def finished(tmp_path):
             spec=spec,
             **extra,
         )
-        import pandas as pd
 
-        return json.loads((out / "meta.json").read_text()), pd.read_csv(out / "rows.csv")
+        return json.loads((out / "meta.json").read_text()), pd.read_csv(out / "rows.csv.gz")
 
     meta, rows = rerun()
     assert meta["cells_run_now"] == 4
@@ -381,23 +382,28 @@ def _same(a, b):
 )
 def test_a_damaged_cell_is_reported_and_run_again(finished, damage, capsys):
     store, rerun, rows = finished
-    csvs = sorted(store.glob("*.csv"))
+    csvs = sorted(store.glob("*.csv.gz"))
     target, other = csvs[0], csvs[1]
-    if damage == "cut mid-row":
-        text = target.read_text()
-        target.write_text(text[: len(text) - 40])
+    key = target.name.removesuffix(".csv.gz")
+    marker, other_marker = (
+        store / f"{key}.json",
+        other.with_name(other.name.replace(".csv.gz", ".json")),
+    )
+    if damage == "cut mid-row":  # a rows file whose end is lost (compressed or not)
+        text = gzip.decompress(target.read_bytes()).decode()
+        target.write_bytes(gzip.compress(text[: len(text) - 40].encode(), mtime=0))
     elif damage == "swapped with another cell's":
         target.write_bytes(other.read_bytes())
     elif damage == "emptied rows":
         target.write_text("")
     elif damage == "emptied marker":
-        target.with_suffix(".json").write_text("")
+        marker.write_text("")
     else:
-        target.with_suffix(".json").write_bytes(other.with_suffix(".json").read_bytes())
+        marker.write_bytes(other_marker.read_bytes())
     capsys.readouterr()
     meta, again = rerun()
-    assert meta["cells_run_now"] == 1 and list(meta["cells_redone"]) == [target.stem]
-    assert f"cell {target.stem}" in capsys.readouterr().err
+    assert meta["cells_run_now"] == 1 and list(meta["cells_redone"]) == [key]
+    assert f"cell {key}" in capsys.readouterr().err
     assert _same(again, rows)  # the same rows as before the damage, no duplicates, no gaps
     assert not again.duplicated(subset=["cell", "episode", "robot"]).any()
 
@@ -472,13 +478,8 @@ def test_a_report_reads_its_own_results_after_both_folders_move(tmp_path):
     moved = tmp_path / "moved"
     shutil.copytree(home, moved)
     shutil.rmtree(home)
-    rows = moved / "results" / "one" / "rows.csv"
-    rows.write_text(
-        rows.read_text().splitlines()[0]
-        + "\n"
-        + "\n".join(rows.read_text().splitlines()[1:3])
-        + "\n"
-    )
+    rows = moved / "results" / "one" / "rows.csv.gz"
+    pd.read_csv(rows).iloc[:2].to_csv(rows, index=False)
     nb = nbformat.read(moved / "reports" / "one.ipynb", as_version=4)
     execute_notebook(nb, moved / "reports")
     printed = "".join(

@@ -111,7 +111,7 @@ def test_outputs_and_resume(studies, tmp_path):
     out = run_study(
         "tiny", quick=True, results_dir=results, reports_dir=reports, progress=False, spec=spec
     )
-    rows = pd.read_csv(out / "rows.csv")
+    rows = pd.read_csv(out / "rows.csv.gz")
     assert len(rows) == 2 * 2 * 2 * 2  # methods × seeds × episodes × robots
     assert {"upper_bound", "optimality_ratio", "cell", "lengthscale", "nugget"} <= set(rows.columns)
     assert (rows["objective"] <= rows["upper_bound"] + 1e-9).all()
@@ -132,7 +132,7 @@ def test_outputs_and_resume(studies, tmp_path):
     meta = json.loads((again / "meta.json").read_text())
     assert meta["cells_run_now"] == 1
     assert all(p.stat().st_mtime_ns == stamps[p] for p in cells[1:])
-    rerun = pd.read_csv(again / "rows.csv")
+    rerun = pd.read_csv(again / "rows.csv.gz")
     cols = [c for c in rows.columns if c not in WALL]
     assert rerun[cols].equals(rows[cols])
 
@@ -162,12 +162,12 @@ def test_killed_study_resumes_without_duplicates(studies, tmp_path):
     proc.wait()
     done = sorted(store.glob("*.json"))
     assert 2 <= len(done) < 8, "kill it part-way"
-    assert not (results / "slow" / "rows.csv").exists()
+    assert not (results / "slow" / "rows.csv.gz").exists()
     for marker in done:  # every marked cell has its whole rows file
-        assert len(pd.read_csv(marker.with_suffix(".csv"))) == 60 * 2
+        assert len(pd.read_csv(marker.with_name(marker.stem + ".csv.gz"))) == 60 * 2
     stamps = {p: p.stat().st_mtime_ns for p in done}
     subprocess.run(cmd, check=True, capture_output=True)
-    rows = pd.read_csv(results / "slow" / "rows.csv")
+    rows = pd.read_csv(results / "slow" / "rows.csv.gz")
     assert len(rows) == 2 * 4 * 60 * 2
     assert not rows.duplicated(subset=["cell", "episode", "robot"]).any()
     assert all(p.stat().st_mtime_ns == stamps[p] for p in done)
@@ -191,7 +191,7 @@ def test_local_pool_and_ray_give_identical_rows(studies, tmp_path):
             progress=False,
             spec=spec,
         )
-        frames.append(pd.read_csv(out / "rows.csv"))
+        frames.append(pd.read_csv(out / "rows.csv.gz"))
     cols = [c for c in frames[0].columns if c not in WALL]
     assert frames[0][cols].equals(frames[1][cols])
     assert frames[0][cols].equals(frames[2][cols])
@@ -223,7 +223,7 @@ def test_a_hyperparameter_change_reruns_that_learners_cells_only(tmp_path):
     kwargs = dict(quick=True, results_dir=tmp_path / "r", reports_dir=None, progress=False)
     out = run_study("learn", spec=load_spec("learn", folder), **kwargs)
     assert json.loads((out / "meta.json").read_text())["cells_run_now"] == 6
-    rows = pd.read_csv(out / "rows.csv")
+    rows = pd.read_csv(out / "rows.csv.gz")
     assert set(rows.loc[rows["method"] == "mf_lstm_dqn", "obs_mode"]) == {"paper", "local"}
     claims = json.loads((out / "claims.json").read_text())
     assert claims and {"claim", "statistic", "value", "threshold", "verdict", "detail"} == set(
@@ -327,7 +327,7 @@ def test_a_study_in_the_current_folder_comes_first_and_results_go_under_it(
         study_main(["regression", "--update-baseline", "--no-progress"])
     assert "only for the shipped regression" in capsys.readouterr().err
     assert study_main(["tiny", "--quick", "--no-report", "--no-progress"]) == 0
-    assert (tmp_path / "results" / "tiny" / "quick" / "rows.csv").is_file()
+    assert (tmp_path / "results" / "tiny" / "quick" / "rows.csv.gz").is_file()
 
 
 def _help(capsys):
@@ -378,3 +378,28 @@ def test_dry_run_counts_stored_cells_estimates_from_the_bench_and_writes_nothing
     assert study_main(["all", "--dry-run", "--studies", "studies"]) == 0
     assert "all 2 studies: 12 cells, 0 stored and usable, 12 to run" in capsys.readouterr().out
     assert _tree(tmp_path) == before  # no folder, marker or row written
+
+
+def test_all_runs_the_record_in_figure_order_and_leaves_side_studies_out(tmp_path):
+    from suite.study.spec import record_studies
+
+    assert record_studies() == [
+        "uncertainty",
+        "scaling",
+        "convergence",
+        "comparison",
+        "distribution",
+    ]
+    body = 'kind = "evaluate"\ncheck = "objectives"\n[world]\nheight = 4\nwidth = 4\n'
+    (tmp_path / "b.toml").write_text('figure = "Fig. 3"\n' + body)
+    (tmp_path / "a.toml").write_text('figure = "Fig. 10"\n' + body)
+    (tmp_path / "side.toml").write_text('figure = "Fig. 2"\nrecord = false\n' + body)
+    (tmp_path / "none.toml").write_text(body)
+    assert record_studies(tmp_path) == ["b", "a", "none"]
+    (tmp_path / "bad.toml").write_text('record = "yes"\n' + body)
+    with pytest.raises(ValueError, match="record must be true or false"):
+        load_spec("bad", tmp_path)
+    for bad in ('"one string"', '[""]', "[1]"):
+        (tmp_path / "bad.toml").write_text(f"deviations = {bad}\n" + body)
+        with pytest.raises(ValueError, match="deviations must be a list of non-empty strings"):
+            load_spec("bad", tmp_path)

@@ -10,7 +10,7 @@ from pathlib import Path
 from suite.provenance import SOURCE_ROOT
 from suite.study.executors import EXECUTORS
 from suite.study.runner import CellFailed, run_study
-from suite.study.spec import STUDIES_DIR, available_studies, expand, load_spec
+from suite.study.spec import STUDIES_DIR, available_studies, expand, load_spec, record_studies
 
 EPILOG = f"""\
 where studies are found: NAME.toml in ./studies of the current folder first (your own study, or a
@@ -34,12 +34,15 @@ method with no bench figure is named and left out of the estimate.
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m suite.study",
-        description="Run a study (a paper figure): rows.csv, meta.json, figures and an executed report. "
+        description="Run a study (a paper figure): rows.csv.gz, meta.json, figures and an executed report. "
         "Finished cells are kept: a killed study resumes where it stopped.",
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("name", help=f"a study, one of {available_studies()}, or 'all'")
+    parser.add_argument(
+        "name",
+        help=f"a study, one of {available_studies()}, or 'all' (the record: {record_studies()})",
+    )
     parser.add_argument(
         "--quick", action="store_true", help="the small sweep (minutes on two cores)"
     )
@@ -76,7 +79,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if studies is not None and not studies.is_dir():
             raise ValueError(f"studies: no such folder {args.studies!r}")
-        names = available_studies(studies) if args.name == "all" else [args.name]
+        names = record_studies(studies) if args.name == "all" else [args.name]
         specs = [load_spec(n, studies) for n in names]
         for spec in specs:
             expand(spec, args.quick, args.seeds)  # every cell's world validated before any work
@@ -150,7 +153,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
             from suite.study.baseline import update_baseline
 
-            for line in update_baseline(pd.read_csv(out / "rows.csv")):
+            for line in update_baseline(pd.read_csv(out / "rows.csv.gz")):
                 print(f"baseline: {line}")
     return 0
 

@@ -69,13 +69,23 @@ def _notebook(spec: StudySpec, results: Path, reports: Path) -> nbformat.Noteboo
             "*This page shows the outputs only; the notebook beside it "
             f"(`{spec.name}.ipynb`) holds the code and reruns as it is.*"
         ),
+        *(
+            [
+                md(
+                    "## Where this study departs from the paper\n\n"
+                    + "\n".join(f"- {d}" for d in spec.deviations)
+                )
+            ]
+            if spec.deviations
+            else []
+        ),
         code(
             "import json\nfrom pathlib import Path\n\nimport pandas as pd\n"
             "from IPython.display import HTML, Image, Markdown, display\n\n"
             "from suite.study import tables\n\n"
             f"results = Path({os.path.relpath(results.resolve(), reports.resolve())!r})  "
             "# relative to this notebook: the two folders can move together\n"
-            "rows = pd.read_csv(results / 'rows.csv')\nmeta = json.loads((results / 'meta.json').read_text())\n"
+            "rows = pd.read_csv(results / 'rows.csv.gz')\nmeta = json.loads((results / 'meta.json').read_text())\n"
             "claims = json.loads((results / 'claims.json').read_text())\n"
             "print(f\"{len(rows)} rows from {meta['cells']} cells, \"\n"
             "      f\"{tables.number(meta['cell_wall_seconds_total'])} s of cell time\")"

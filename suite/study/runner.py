@@ -74,7 +74,7 @@ def run_study(
     walls = {k: wall for k, (_, wall) in stored.items()}
     frames = [frame for frame, _ in stored.values()]
     rows = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
-    write_csv_atomic(rows, out / "rows.csv")
+    write_csv_atomic(rows, out / "rows.csv.gz")
     meta = {
         "study": spec.name,
         "check": spec.check,

@@ -39,7 +39,18 @@ LOCAL_STUDIES = Path("studies")
 KINDS = ("evaluate", "convergence", "scaling")
 #: the claim checks of ``suite.study.claims`` a spec can name with ``check = "..."``
 CHECKS = ("uncertainty", "scaling", "convergence", "comparison", "distribution", "objectives")
-TOP_KEYS = {"kind", "check", "figure", "claim", "world", "paper", "quick", "hyperparameters"}
+TOP_KEYS = {
+    "kind",
+    "check",
+    "figure",
+    "claim",
+    "record",
+    "deviations",
+    "world",
+    "paper",
+    "quick",
+    "hyperparameters",
+}
 SCALE_KEYS = {
     "seeds",
     "episodes",
@@ -82,6 +93,10 @@ class StudySpec:
     scales: dict[str, dict[str, Any]]
     path: Path
     hyperparameters: dict[str, dict[str, Any]] = field(default_factory=dict)
+    #: part of the committed record, run by ``all`` (``record = false``: a side study)
+    record: bool = True
+    #: where this study departs from the paper (stated in its report)
+    deviations: tuple[str, ...] = ()
 
     def scale(self, quick: bool) -> dict[str, Any]:
         return self.scales["quick" if quick else "paper"]
@@ -117,6 +132,17 @@ def spec_path(name: str, directory: Path | None = None) -> Path | None:
 def available_studies(directory: Path | None = None) -> list[str]:
     """Names of the studies with a spec file (see ``study_dirs``)."""
     return sorted({p.stem for folder in study_dirs(directory) for p in folder.glob("*.toml")})
+
+
+def record_studies(directory: Path | None = None) -> list[str]:
+    """What ``all`` runs: the studies of the record (``record`` not false), in the order of their
+    paper figures (Fig. 2 to Fig. 6), then by name."""
+    specs = [load_spec(name, directory) for name in available_studies(directory)]
+    numbers = [re.findall(r"\d+", spec.figure) for spec in specs]
+    order = sorted(
+        (int(n[0]) if n else 99, spec.name) for spec, n in zip(specs, numbers) if spec.record
+    )
+    return [name for _, name in order]
 
 
 def _as_list(value: Any) -> list[Any]:
@@ -197,6 +223,16 @@ def load_spec(name: str, directory: Path | None = None) -> StudySpec:
                     "need a learner among the methods"
                 )
         scales[scale] = table
+    record = data.get("record", True)
+    if not isinstance(record, bool):
+        raise ValueError(f"{path.name}: record must be true or false, got {record!r}")
+    deviations = data.get("deviations", [])
+    if not isinstance(deviations, list) or not all(
+        isinstance(d, str) and d.strip() for d in deviations
+    ):
+        raise ValueError(
+            f"{path.name}: deviations must be a list of non-empty strings, got {deviations!r}"
+        )
     hyper = dict(data.get("hyperparameters", {}))
     for method, params in hyper.items():
         if method not in METHODS or not METHODS[method].learns:
@@ -221,6 +257,8 @@ def load_spec(name: str, directory: Path | None = None) -> StudySpec:
         scales=scales,
         path=path,
         hyperparameters=hyper,
+        record=record,
+        deviations=tuple(deviations),
     )
 
 

@@ -1,7 +1,8 @@
 """The cell store of a study: finished cells, each verified before it is reused.
 
-A cell is stored as ``KEY.csv`` (its rows) and ``KEY.json`` (the marker, written after the rows):
-the cell's configuration, its key, the rows' count and SHA-256, the wall time and the fingerprint
+A cell is stored as ``KEY.csv.gz`` (its rows, gzip-compressed CSV) and ``KEY.json`` (the marker,
+written after the rows): the cell's configuration, its key, the rows' count and the SHA-256 of the
+compressed file, the wall time and the fingerprint
 of the code that made it. A cell is reused only if its marker parses, names this key and this
 configuration, its rows file has the recorded checksum and count and every row carries the key,
 and it was made by the same code (``code_fingerprint``); otherwise it is reported and run again
@@ -11,21 +12,25 @@ and it was made by the same code (``code_fingerprint``); otherwise it is reporte
 from __future__ import annotations
 
 import functools
+import gzip
 import hashlib
 import io
 import json
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
-from suite.io import write_text_atomic
+from suite.io import gzip_csv, write_bytes_atomic, write_text_atomic
 from suite.study.spec import cell_key
 
 PACKAGE = Path(__file__).resolve().parents[1]
 #: columns read as text: a key such as "4e88510255179688" must not become a float
 TEXT_COLUMNS = {"cell": str, "study": str}
+#: a cell's rows file is KEY + this
+ROWS_SUFFIX = ".csv.gz"
 #: how ``check`` begins the reason for a cell made by other code
 STALE = "made by other code"
 
@@ -61,18 +66,18 @@ class CellStore:
             self.folder.mkdir(parents=True, exist_ok=True)
 
     def _paths(self, key: str) -> tuple[Path, Path]:
-        return self.folder / f"{key}.csv", self.folder / f"{key}.json"
+        return self.folder / f"{key}{ROWS_SUFFIX}", self.folder / f"{key}.json"
 
     def write(self, key: str, cell: dict[str, Any], rows: pd.DataFrame, wall: float) -> None:
         """Rows first, then the marker: a cell counts as done only when both are whole."""
         csv_path, marker = self._paths(key)
-        text = rows.to_csv(index=False)
-        write_text_atomic(csv_path, text)
+        data = gzip_csv(rows)
+        write_bytes_atomic(csv_path, data)
         record = {
             "key": key,
             "cell": cell,
             "rows": len(rows),
-            "sha256": hashlib.sha256(text.encode()).hexdigest(),
+            "sha256": hashlib.sha256(data).hexdigest(),
             "code": code_fingerprint(),
             "wall_seconds": wall,
         }
@@ -96,9 +101,9 @@ class CellStore:
         if hashlib.sha256(data).hexdigest() != recorded[3]:
             return "damaged: the rows file does not have the recorded checksum"
         try:
-            rows = pd.read_csv(io.BytesIO(data), dtype=TEXT_COLUMNS)
-        except (ValueError, pd.errors.ParserError):
-            return "damaged: the rows file does not parse"
+            rows = pd.read_csv(io.BytesIO(gzip.decompress(data)), dtype=TEXT_COLUMNS)
+        except (OSError, EOFError, zlib.error, ValueError, pd.errors.ParserError):
+            return "damaged: the rows file does not decompress or parse"
         if len(rows) != recorded[2] or "cell" not in rows or not (rows["cell"] == key).all():
             return "mismatched: the rows are not this cell's"
         self._verified[key] = rows
@@ -134,5 +139,5 @@ class CellStore:
         csv_path, marker = self._paths(key)
         rows = self._verified.pop(key, None)
         if rows is None:  # written in this run
-            rows = pd.read_csv(csv_path, dtype=TEXT_COLUMNS)
+            rows = pd.read_csv(csv_path, dtype=TEXT_COLUMNS, compression="gzip")
         return rows, float(json.loads(marker.read_text())["wall_seconds"])

@@ -28,31 +28,49 @@ SCALING_ROBOTS = (1, 2, 3, 5, 7, 10)
 SCALING_BUDGET = 21
 
 
-def _vecenv_throughput(config: EnvConfig, team_steps: int, n_worlds: int) -> dict[str, float]:
+def _vecenv_throughput(
+    config: EnvConfig, team_steps: int, n_worlds: int, rounds: int = 5
+) -> dict[str, float]:
     """Robot-steps per second of one env's ``step_team`` loop, and of the mean-field VecEnv with
     ``n_worlds`` worlds, vectorised (one batched GP step for all worlds) and env by env; the same
-    random actions, in this process."""
+    random actions, in this process. The three are timed in turn, ``rounds`` times over, and each
+    rate is the median of its rounds: a slow spell of the machine then hits all three alike
+    rather than one of them (a single pass gave this ratio anywhere from 2× to 4×)."""
     rng = np.random.default_rng(0)
     n = config.n_robots
     actions = rng.integers(0, 8, size=(team_steps, n_worlds * n))
     env = InfoSamplingEnv(config)
     env.reset_team(0)
-    start = time.perf_counter()
-    for t in range(team_steps):
-        if env.timestep == env.budget:
-            env.reset_team()
-        env.step_team(actions[t, :n])
-    one = team_steps * n / (time.perf_counter() - start)
-    out = {"one_env_per_s": one}
-    for name, vectorised in (("vectorised", True), ("env_by_env", False)):
-        venv = MeanFieldVecEnv(config, n_worlds=n_worlds, vectorised=vectorised)
-        venv.seed(0)
-        venv.reset()
+
+    def one_env() -> float:
+        start = time.perf_counter()
+        for t in range(team_steps):
+            if env.timestep == env.budget:
+                env.reset_team()
+            env.step_team(actions[t, :n])
+        return team_steps * n / (time.perf_counter() - start)
+
+    def vecenv(venv: MeanFieldVecEnv) -> float:
         start = time.perf_counter()
         for t in range(team_steps):
             venv.step(actions[t])
-        out[f"{name}_per_s"] = team_steps * n_worlds * n / (time.perf_counter() - start)
-        out[f"{name}_vs_one_env"] = out[f"{name}_per_s"] / one
+        return team_steps * n_worlds * n / (time.perf_counter() - start)
+
+    venvs = {}
+    for name, vectorised in (("vectorised", True), ("env_by_env", False)):
+        venvs[name] = MeanFieldVecEnv(config, n_worlds=n_worlds, vectorised=vectorised)
+        venvs[name].seed(0)
+        venvs[name].reset()
+    rates: dict[str, list[float]] = {"one_env": [], "vectorised": [], "env_by_env": []}
+    for _ in range(rounds):
+        rates["one_env"].append(one_env())
+        for name, venv in venvs.items():
+            rates[name].append(vecenv(venv))
+    median = {name: float(np.median(values)) for name, values in rates.items()}
+    out = {"one_env_per_s": median["one_env"]}
+    for name in venvs:
+        out[f"{name}_per_s"] = median[name]
+        out[f"{name}_vs_one_env"] = median[name] / median["one_env"]
     return out
 
 

@@ -1,0 +1,152 @@
+"""The README's record tables, made from the committed record (``results/NAME/meta.json`` and
+``claims.json`` of every study ``python -m suite.study all`` runs).
+
+    python tools/record_table.py            # print the tables
+    python tools/record_table.py --write    # replace them in README.md, between the markers
+
+``tests/test_record.py`` checks that the README holds exactly what this prints.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from suite.study.spec import load_spec, record_studies
+
+ROOT = Path(__file__).resolve().parents[1]
+START, END = "<!-- record:start -->", "<!-- record:end -->"
+#: the Fig. 4 world's objectives, from the uncertainty study (fixed starts, trained checkpoints)
+WORLD_START, WORLD_END = "<!-- fig4-world:start -->", "<!-- fig4-world:end -->"
+MARK = {"confirmed": "✓ confirmed", "refuted": "✗ refuted", "inconclusive": "? inconclusive"}
+
+
+def _num(x: object) -> str:
+    if not isinstance(x, (int, float)) or isinstance(x, bool):
+        return "—" if x is None else str(x)
+    if math.isnan(x):
+        return "—"
+    if math.isinf(x):
+        return "∞" if x > 0 else "−∞"
+    text = f"{x:,.0f}" if abs(x) >= 1000 else f"{x:.3g}"
+    return text.replace("-", "−")
+
+
+def _duration(seconds: float) -> str:
+    minutes, secs = divmod(round(seconds), 60)
+    hours, minutes = divmod(minutes, 60)
+    return f"{hours} h {minutes:02d} min" if hours else f"{minutes} min {secs:02d} s"
+
+
+def tables(results: Path) -> str:
+    """The two markdown tables: the claims with their verdicts, then each study's cost."""
+    claims_rows, cost_rows = [], []
+    for name in record_studies():
+        spec = load_spec(name)
+        folder = results / name
+        command = f"`python -m suite.study {name} --workers 2`"
+        if not (folder / "claims.json").is_file():
+            cells = folder / "cells"
+            done = len(list(cells.glob("*.json"))) if cells.is_dir() else 0
+            cost_rows.append(
+                f"| {spec.figure} `{name}` | not finished: {done} cells stored | | {command} |"
+            )
+            continue
+        meta = json.loads((folder / "meta.json").read_text())
+        workers = meta["workers"]
+        command = f"`python -m suite.study {name} --workers {workers}`"
+        for i, claim in enumerate(json.loads((folder / "claims.json").read_text())):
+            detail = claim.get("detail", {})
+            interval = (
+                f" [{_num(detail['ci_low'])}, {_num(detail['ci_high'])}]"
+                if "ci_low" in detail and "ci_high" in detail
+                else ""
+            )
+            claims_rows.append(
+                f"| {spec.figure if i == 0 else ''} | {spec.claim if i == 0 else ''} | "
+                f"{claim['claim']} (*{claim['statistic']}*) | {_num(claim['value'])}{interval} | "
+                f"{_num(claim['threshold'])} | {MARK.get(claim['verdict'], claim['verdict'])} |"
+            )
+        cost_rows.append(
+            f"| {spec.figure} `{name}` | {_duration(meta['wall_seconds_this_run'])} "
+            f"({workers} worker{'s' if workers != 1 else ''}) | {meta['cells']:,} | {command} |"
+        )
+    return "\n".join(
+        [
+            "| figure | the paper says | claim tested | the suite finds: value [95% interval] "
+            "| threshold | verdict |",
+            "|---|---|---|---|---:|---|",
+            *claims_rows,
+            "",
+            "| study | wall time on this machine | cells | redo it |",
+            "|---|---|---:|---|",
+            *cost_rows,
+        ]
+    )
+
+
+def world_table(results: Path) -> str:
+    """Team objective on the Fig. 4 world (19×19, 7 robots, budget 40%, fixed starts) per method,
+    input and training stage of the uncertainty study: seed means, the mean over seeds with its
+    95% Hall interval, and the ratio to SSPG's mean."""
+    import pandas as pd
+
+    from suite.aggregate import label_of
+    from suite.stats import mean_ci
+
+    path = results / "uncertainty" / "rows.csv.gz"
+    if not path.is_file():
+        return "*(the uncertainty study has not finished)*"
+    rows = pd.read_csv(path)
+    rows["train_episodes"] = rows["train_episodes"].fillna(0).astype(int)
+    keys = ["method", "obs_mode", "train_episodes", "seed"]
+    seeds = rows.groupby(keys + ["episode"])["objective"].first().groupby(keys).mean()
+    sspg = seeds.xs("sspg", level="method").mean()
+    lines = [
+        "| method | training | seeds 0–4 | mean [95% interval] | × SSPG |",
+        "|---|---|---|---|---:|",
+    ]
+    order = {"sspg": 0, "mf_lstm_dqn": 1, "rw": 2}
+    groups = sorted(
+        seeds.groupby(level=["method", "obs_mode", "train_episodes"]),
+        key=lambda item: (order.get(item[0][0], 9), item[0][1] != "paper", -item[0][2]),
+    )
+    for (method, mode, episodes), values in groups:
+        mean, low, high = mean_ci(values.to_numpy())
+        label = label_of(method, mode if method == "mf_lstm_dqn" else None)
+        lines.append(
+            f"| {label} | {f'{episodes:,} episodes' if episodes else '—'} | "
+            f"{', '.join(_num(v) for v in values)} | {_num(mean)} [{_num(low)}, {_num(high)}] | "
+            f"{mean / sspg:.2f} |"
+        )
+    return "\n".join(lines)
+
+
+def _replace(body: str, start: str, end: str, text: str) -> str:
+    if start not in body or end not in body:
+        raise SystemExit(f"README.md: no {start} … {end} markers")
+    head, rest = body.split(start, 1)
+    _, tail = rest.split(end, 1)
+    return f"{head}{start}\n{text}\n{end}{tail}"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--results", default=str(ROOT / "results"))
+    parser.add_argument("--write", action="store_true", help="replace the tables in README.md")
+    args = parser.parse_args(argv)
+    text, world = tables(Path(args.results)), world_table(Path(args.results))
+    if not args.write:
+        print(f"{text}\n\n{world}")
+        return 0
+    readme = ROOT / "README.md"
+    body = _replace(readme.read_text(), START, END, text)
+    readme.write_text(_replace(body, WORLD_START, WORLD_END, world))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -11,28 +11,17 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from pathlib import Path
 
 from suite.study.spec import load_spec, record_studies
+from suite.study.tables import VERDICT_MARK
+from suite.study.tables import number as _num  # the reports' numbers: 3 significant figures
 
 ROOT = Path(__file__).resolve().parents[1]
 START, END = "<!-- record:start -->", "<!-- record:end -->"
 #: the Fig. 4 world's objectives, from the uncertainty study (fixed starts, trained checkpoints)
 WORLD_START, WORLD_END = "<!-- fig4-world:start -->", "<!-- fig4-world:end -->"
-MARK = {"confirmed": "✓ confirmed", "refuted": "✗ refuted", "inconclusive": "? inconclusive"}
-
-
-def _num(x: object) -> str:
-    if not isinstance(x, (int, float)) or isinstance(x, bool):
-        return "—" if x is None else str(x)
-    if math.isnan(x):
-        return "—"
-    if math.isinf(x):
-        return "∞" if x > 0 else "−∞"
-    text = f"{x:,.0f}" if abs(x) >= 1000 else f"{x:.3g}"
-    return text.replace("-", "−")
 
 
 def _duration(seconds: float) -> str:
@@ -68,7 +57,7 @@ def tables(results: Path) -> str:
             claims_rows.append(
                 f"| {spec.figure if i == 0 else ''} | {spec.claim if i == 0 else ''} | "
                 f"{claim['claim']} (*{claim['statistic']}*) | {_num(claim['value'])}{interval} | "
-                f"{_num(claim['threshold'])} | {MARK.get(claim['verdict'], claim['verdict'])} |"
+                f"{_num(claim['threshold'])} | {VERDICT_MARK.get(claim['verdict'], claim['verdict'])} |"
             )
         cost_rows.append(
             f"| {spec.figure} `{name}` | {_duration(meta['wall_seconds_this_run'])} "

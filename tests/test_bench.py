@@ -8,9 +8,15 @@ from suite.bench import env as bench_env
 def test_bench_env_quick_writes_table(tmp_path):
     table = bench_env.run(quick=True, out_dir=tmp_path)
     saved = pd.read_csv(tmp_path / "env.csv")
-    assert len(saved) == len(table) == 4
-    assert set(saved["benchmark"]) == {"random_rollout_robot_steps", "sspg_decisions"}
+    assert len(saved) == len(table) == 6  # both quick worlds are dense: rollout on each
+    assert set(saved["benchmark"]) == {
+        "random_rollout_robot_steps",
+        "sspg_decisions",
+        "rollout_decisions",
+    }
     assert (saved["fast_per_s"] > 0).all() and (saved["naive_per_s"] > 0).all()
+    # the planner and the plain rollout made the same decisions (run() raises otherwise)
+    assert (saved["rollout_episode_seconds"] > 0).all()
     assert "speedup" in bench_env.format_table(table)
 
 

@@ -182,3 +182,52 @@ def test_conditioning_failure_names_lengthscale_and_nugget():
     state = InformationState(prior, "mi_gain", capacity=prior.n_cells)
     with pytest.raises(ConditioningError, match=r"lengthscale=4\.0.*nugget=1e-17"):
         state.reset(range(prior.n_cells))
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_lookahead_gains_match_direct_log_determinants(seed):
+    """``BatchedPlan`` (the rollout's E copies of one world, each timestep planned robot by robot
+    from a pending block) against direct log-determinants: every candidate cell's reward given
+    the world's own visits, revisits and cells taken earlier in the timestep included."""
+    from suite.gp.batched import BatchedInformationState, BatchedPlan, PlanStart
+
+    rng = np.random.default_rng(1000 + seed)
+    height, width = (int(x) for x in rng.integers(3, 9, size=2))
+    n_cells, n_robots, worlds = height * width, int(rng.integers(1, 5)), int(rng.integers(1, 6))
+    n_robots = min(n_robots, n_cells)
+    prior = GridPrior(
+        height, width, float(rng.uniform(0.5, 1.5)), 1.0, float(10 ** -rng.uniform(4, 7))
+    )
+    reward = ("mi_gain", "eq4")[seed % 2]
+    steps = int(rng.integers(1, 4))
+    base = BatchedInformationState(prior, reward, 1, n_robots * (steps + 3))
+    starts = rng.choice(n_cells, size=n_robots, replace=False)
+    base.reset(starts[None])
+    # one committed timestep on the base, so the copies start from a non-trivial factor
+    first = rng.integers(0, n_cells, size=n_robots)
+    base.visit(first[None], np.ones((1, n_robots), dtype=bool))
+    sigma = prior.covariance()
+    visited = [set(starts.tolist()) | set(first.tolist()) for _ in range(worlds)]
+    plan = BatchedPlan(PlanStart(base), worlds, n_robots * steps)
+    for _ in range(steps):
+        plan.begin_timestep(n_robots)
+        for _ in range(n_robots):
+            # candidates: visited cells, fresh cells and off-grid entries, 4 per world
+            cells = rng.integers(0, n_cells, size=(worlds, 4))
+            on_grid = rng.random((worlds, 4)) > 0.15
+            gains = plan.gains(cells, on_grid)
+            for e in range(worlds):
+                for m in range(4):
+                    want = (
+                        ref.reward(sigma, visited[e], cells[e, m], reward, extended=True)
+                        if on_grid[e, m]
+                        else 0.0
+                    )
+                    assert gains[e, m] == pytest.approx(want, abs=TOL)
+            pick = rng.integers(0, 4, size=worlds)
+            got = plan.place(pick)
+            np.testing.assert_array_equal(got, gains[np.arange(worlds), pick])
+            for e in range(worlds):
+                if on_grid[e, pick[e]]:
+                    visited[e].add(int(cells[e, pick[e]]))
+        plan.end_timestep()

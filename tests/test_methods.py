@@ -112,3 +112,129 @@ def test_registry_rejects_unknown_and_duplicate_names():
 
     with pytest.raises(ValueError, match="takes no options"):
         make("rw", TINY, temperature=3)
+
+
+# ------------------------------------------------------------------------------------- rollout
+def _small_worlds(count, seed=0):
+    """Random small worlds: shapes 3-8 × 3-8, 1-4 robots, 2-6 moves, random starts, both exact
+    rewards and a range of lengthscales."""
+    rng = np.random.default_rng(seed)
+    for case in range(count):
+        height, width = (int(x) for x in rng.integers(3, 9, size=2))
+        yield (
+            case,
+            EnvConfig(
+                height=height,
+                width=width,
+                n_robots=int(rng.integers(1, min(4, height * width) + 1)),
+                budget=int(rng.integers(2, 7)),
+                lengthscale=float(rng.uniform(0.6, 1.5)),
+                reward=("mi_gain", "eq4")[case % 2],
+                starts="random",
+            ),
+        )
+
+
+def test_rollout_never_earns_less_than_deterministic_sspg_on_the_same_episode():
+    """The cost-improvement guarantee (``suite.methods.rollout``): on every episode the rollout's
+    team return (the objective, with ``mi_gain``) is at least deterministic SSPG's from the same
+    starts; on many it is more."""
+    from suite.evaluate import run_episode
+
+    better = 0
+    for case, cfg in _small_worlds(80):
+        env = InfoSamplingEnv(cfg)
+        base = run_episode(env, make("sspg", cfg, tie_break="first"), case)["team_return"]
+        ours = run_episode(env, make("rollout", cfg), case)["team_return"]
+        assert ours >= base - 1e-9, (case, cfg, ours, base)
+        better += ours > base + 1e-6
+    assert better >= 20, f"rollout improved on only {better} of 80 episodes"
+
+
+def test_rollout_completion_is_deterministic_sspg():
+    """The planner's batched completion from an episode's start is the env's deterministic SSPG:
+    the same paths and, to rounding, the same rewards."""
+    from suite.evaluate import run_episode
+    from suite.gp.batched import BatchedPlan, PlanStart
+    from suite.methods.rollout import greedy_step
+
+    for case, cfg in _small_worlds(30, seed=1):
+        env = InfoSamplingEnv(cfg)
+        want = run_episode(env, make("sspg", cfg, tie_break="first"), case)
+        env.reset(seed=case)
+        planner = make("rollout", cfg)
+        base = planner._sync(env)
+        plan = BatchedPlan(PlanStart(base), 2, cfg.n_robots * cfg.budget_moves)
+        positions = np.repeat(env.positions[None].copy(), 2, axis=0)
+        paths = [[tuple(p)] for p in positions[0]]
+        total = np.zeros(2)
+        for _ in range(cfg.budget_moves):
+            plan.begin_timestep(cfg.n_robots)
+            for j in range(cfg.n_robots):
+                total += greedy_step(plan, positions, j, (cfg.height, cfg.width), 1e-12)
+                paths[j].append(tuple(positions[0, j]))
+            plan.end_timestep()
+        assert [list(map(list, p)) for p in paths] == want["paths"]
+        assert total == pytest.approx([want["team_return"]] * 2, abs=1e-9)
+
+
+def test_rollout_options_and_episodes_it_did_not_start():
+    cfg = EnvConfig(height=7, width=8, n_robots=3, budget=6, starts="random")
+    env = InfoSamplingEnv(cfg)
+    # a horizon past the episode's end is the full rollout; width 1 is the base policy
+    for options, same_as in [
+        ({"horizon": 50}, ("rollout", {})),
+        ({"width": 1}, ("sspg", {"tie_break": "first"})),
+    ]:
+        for seed in range(5):
+            a = evaluate(cfg, make("rollout", cfg, **options), episodes=1, seed=seed)
+            b = evaluate(cfg, make(same_as[0], cfg, **same_as[1]), episodes=1, seed=seed)
+            assert a["path"].tolist() == b["path"].tolist()
+    # short horizons and narrow widths are valid policies that still beat random waypoint
+    for options in [{"horizon": 1}, {"horizon": 2, "width": 3}]:
+        rows = evaluate(cfg, make("rollout", cfg, **options), episodes=4, seed=3)
+        rw = evaluate(cfg, "rw", episodes=4, seed=3)
+        assert rows["objective"].mean() > rw["objective"].mean()
+    # a planner handed an episode part-way through (SSPG moved first) acts as one that saw it all
+    obs, _ = env.reset(seed=4)
+    sspg, whole = make("sspg", cfg), make("rollout", cfg)
+    sspg.reset(env, method_rng(4))
+    whole.reset(env, method_rng(4))
+    for _ in range(2):
+        whole.act(env, obs)
+        obs, *_ = env.step(sspg.act(env, obs))
+    late = make("rollout", cfg)
+    late.reset(env, method_rng(4))
+    while env.agents:
+        actions = whole.act(env, obs)
+        assert late.act(env, obs) == actions
+        obs, *_ = env.step(actions)
+
+
+def test_rollout_and_sspg_reject_bad_options_by_name():
+    for options, match in [
+        ({"horizon": 0}, "horizon must be an integer ≥ 1"),
+        ({"width": 9}, r"width must be an integer in \[1, 8\]"),
+        ({"tie_tol": -1.0}, "tie_tol must be a finite number ≥ 0"),
+        ({"improve_tol": float("nan")}, "improve_tol must be a finite number ≥ 0"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            make("rollout", TINY, **options)
+    with pytest.raises(ValueError, match="rollout needs a dense grid"):
+        make("rollout", TINY.replace(reward="diag"))
+    with pytest.raises(ValueError, match=r"tie_break must be one of \('random', 'first'\)"):
+        make("sspg", TINY, tie_break="last")
+
+
+def test_deterministic_sspg_ignores_the_episode_generator():
+    cfg = EnvConfig(height=5, width=5, n_robots=2, budget=6, starts=[(2, 2), (0, 0)])
+    env = InfoSamplingEnv(cfg)
+    paths = set()
+    for seed in range(4):
+        obs, _ = env.reset(seed=0)
+        method = make("sspg", cfg, tie_break="first")
+        method.reset(env, method_rng(seed))
+        while env.agents:
+            obs, *_ = env.step(method.act(env, obs))
+        paths.add(str(env.paths))
+    assert len(paths) == 1

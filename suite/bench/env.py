@@ -1,12 +1,17 @@
-"""World throughput: random rollouts and SSPG decisions, fast core vs the naive reference.
+"""World throughput: random rollouts, SSPG and rollout decisions, fast core vs a naive reference.
 
-The naive reference is the paper's description taken literally: every reward is F(V ∪ {v}) − F(V)
-with F from direct log-determinants of blocks of the dense Σ (``suite.gp.reference``). It runs in
-the same process on fewer steps; the ratio is what the table reports.
+For rollouts and SSPG the naive reference is the paper's description taken literally: every reward
+is F(V ∪ {v}) − F(V) with F from direct log-determinants of blocks of the dense Σ
+(``suite.gp.reference``). For the rollout planner it is the plain rollout: the env deep-copied for
+every candidate move and the episode completed by deterministic SSPG through the env. Each runs in
+the same process on fewer steps; the ratio is what the table reports. Rollout decisions are timed
+on the same states for both (every fourth timestep of one episode); ``rollout_episode_seconds``
+is the whole episode's time.
 """
 
 from __future__ import annotations
 
+import copy
 import platform
 import time
 import tracemalloc
@@ -17,6 +22,7 @@ import numpy as np
 import pandas as pd
 
 from suite.env import EnvConfig, InfoSamplingEnv
+from suite.env.batch import can_vectorise
 from suite.evaluate import method_rng
 from suite.gp import reference
 from suite.io import write_csv_atomic
@@ -67,6 +73,77 @@ def _sspg_decisions(env: InfoSamplingEnv, episodes: int) -> tuple[int, float]:
             obs, *_ = env.step(method.act(env, obs))
             decisions += env.n_robots
     return decisions, time.perf_counter() - start
+
+
+def _plain_rollout_act(env: InfoSamplingEnv) -> dict[str, int]:
+    """The plain rollout's team decision: for each robot in order, each on-grid move scored by
+    deep-copying the env and completing the episode with deterministic SSPG through it."""
+    base = make("sspg", env.config, tie_break="first")
+    tol = 1e-12  # the base policy's tie tolerance (sspg's and rollout's default)
+    decided: list[int] = []
+
+    def team_move(sim: InfoSamplingEnv, i: int, move: int | None) -> tuple[dict, np.ndarray]:
+        # robots before i as decided, robot i by ``move``, the rest greedy; robot i's gains
+        actions, gains_i = {}, np.zeros(0)
+        with sim.lookahead() as plan:
+            for j, agent in enumerate(sim.agents):
+                gains, ok = plan.gains(j), plan.targets(j)[1]
+                if j == i:
+                    gains_i = gains[ok]
+                if j < i:
+                    action = decided[j]
+                elif j == i and move is not None:
+                    action = move
+                else:
+                    action = int(np.argmax(ok & (gains >= gains[ok].max() - tol)))
+                plan.place(j, action)
+                actions[agent] = action
+        return actions, gains_i
+
+    for i in range(env.n_robots):
+        moves = np.flatnonzero(env.on_grid(i))
+        gains = team_move(env, i, None)[1]
+        first = int(np.argmax(gains >= gains.max() - tol))
+        order = [first] + [int(m) for m in np.argsort(-gains, kind="stable") if m != first]
+        scores = []
+        for k in order:
+            sim = copy.deepcopy(env)
+            obs, *_ = sim.step(team_move(sim, i, int(moves[k]))[0])
+            while sim.agents:
+                obs, *_ = sim.step(base.act(sim, obs))
+            scores.append(float(sim.returns.sum()))
+        best = int(np.argmax(scores))
+        pick = order[best] if scores[best] > scores[0] + 1e-9 else first
+        decided.append(int(moves[pick]))
+    return dict(zip(env.agents, decided))
+
+
+def _rollout_decisions(env: InfoSamplingEnv) -> dict[str, float]:
+    """One rollout episode (seconds), and robot decisions per second of the planner and of the
+    plain rollout on the same states (every fourth timestep)."""
+    method = make("rollout", env.config)
+    obs, _ = env.reset(seed=0)
+    method.reset(env, method_rng(0))
+    fast = plain = episode = 0.0
+    decisions = 0
+    while env.agents:
+        probe = copy.deepcopy(env) if env.timestep % 4 == 0 else None
+        if probe is not None:
+            tick = time.perf_counter()
+            want = _plain_rollout_act(probe)
+            plain += time.perf_counter() - tick
+        tick = time.perf_counter()
+        actions = method.act(env, obs)
+        took = time.perf_counter() - tick
+        if probe is not None:
+            fast += took
+            decisions += env.n_robots
+            if actions != want:  # the same policy, two implementations
+                raise RuntimeError(f"rollout and plain rollout disagree at t={env.timestep}")
+        tick = time.perf_counter()
+        obs, *_ = env.step(actions)
+        episode += took + time.perf_counter() - tick
+    return {"decisions": decisions, "fast": fast, "plain": plain, "episode": episode}
 
 
 def _naive(config: EnvConfig, steps: int, candidates: int) -> tuple[int, float]:
@@ -120,10 +197,16 @@ def run(quick: bool = False, out_dir: str | Path = "results/bench") -> pd.DataFr
             "python": platform.python_version(),
             "numpy": np.__version__,
         }
-        for what, n, sec, nn, nsec in (
+        timed = [
             ("random_rollout_robot_steps", steps, seconds, n_naive, naive_seconds),
             ("sspg_decisions", decisions, sspg_seconds, n_naive_d, naive_d_seconds),
-        ):
+        ]
+        if can_vectorise(config):  # the rollout planner needs a dense grid
+            roll = _rollout_decisions(env)
+            n = int(roll["decisions"])
+            timed.append(("rollout_decisions", n, roll["fast"], n, roll["plain"]))
+            common["rollout_episode_seconds"] = round(roll["episode"], 3)
+        for what, n, sec, nn, nsec in timed:
             fast_rate, naive_rate = n / sec, nn / nsec
             rows.append(
                 {

@@ -139,3 +139,245 @@ class BatchedInformationState:
     def posterior_variance(self) -> np.ndarray:
         """(E, N) posterior variances (0 on visited cells)."""
         return self.covariance.diag
+
+
+class PlanConditioner(BatchedConditioner):
+    """A ``BatchedConditioner`` whose current timestep is planned robot by robot (a lookahead).
+
+    It starts from one world's state S already folded into its matrix, M_S = M − M_·S M_SS⁻¹ M_S·
+    (``PlanStart``), so that the rows it keeps, V, cover only the cells placed by the plan: a
+    completion that adds k cells reads k rows, not |S| + k. On top of V it keeps a *pending* block
+    P of the cells placed so far in the timestep: their whitened rows V[:, P], the inverse of the
+    Cholesky factor L_P of the conditional matrix C_PP = (M_S)_PP − V[:, P]ᵀ V[:, P], and which of
+    them are fresh. A query at m cells u costs O(|P| · k · m) per world instead of the O(k · N) a
+    full update costs:
+
+        c_u(S ∪ P) = c_u(S) − ‖L_P⁻¹ C_P,u‖²,   C_P,u = (M_S)_P,u − V[:, P]ᵀ V[:, u].
+
+    A cell that earns nothing joins P as a unit row (zero cross terms), as in ``push``.
+    ``end_timestep`` folds P into V with ``push``, one batched product for the whole block.
+    """
+
+    @classmethod
+    def given(
+        cls,
+        matrix: np.ndarray,
+        diag: np.ndarray,
+        conditioned: np.ndarray,
+        n_worlds: int,
+        capacity: int,
+        describe: str,
+    ) -> PlanConditioner:
+        """``n_worlds`` copies of a world whose conditional matrix given its visits is ``matrix``
+        (its diagonal ``diag``, the visited cells ``conditioned``), room for ``capacity`` columns."""
+        out = cls(matrix, n_worlds, max(capacity, 1), describe)
+        out.diag[:] = diag
+        out.conditioned[:] = conditioned
+        return out
+
+    def reset(self) -> None:
+        super().reset()
+        # V with cells first, (E, N, capacity): a query gathers m contiguous rows, not m columns
+        self._vt = np.zeros((self.n_worlds, self.n_cells, self.capacity))
+        self.begin_timestep(0)
+
+    def push(self, cells: np.ndarray, fresh: np.ndarray) -> np.ndarray:
+        """``BatchedConditioner.push`` on the cells-first rows; the rows of conditioned cells are
+        left as they come out (never read: a conditioned cell is never fresh again)."""
+        e, n = cells.shape
+        k = self.k
+        if k + n > self.capacity:
+            raise RuntimeError(f"batched conditioner capacity {self.capacity} exceeded")
+        worlds = self._worlds[:e, None]
+        g = self.matrix[cells]  # (E, n, N): rows M_S[c, :]
+        if k:
+            g -= self._vt[worlds, cells, :k] @ self._vt[:, :, :k].transpose(0, 2, 1)
+        all_fresh = bool(fresh.all())
+        if not all_fresh:
+            g *= fresh[:, :, None]
+        idx = np.arange(n)
+        block = g[worlds[:, :, None], idx[None, :, None], cells[:, None, :]]  # (E, n, n)
+        if not all_fresh:  # a cell that earns nothing is a unit row and column of the block
+            block = np.where(fresh[:, :, None] & fresh[:, None, :], block, 0.0)
+            block[:, idx, idx] = np.where(fresh, block[:, idx, idx], 1.0)
+        try:
+            chol = np.linalg.cholesky(block)
+            values = chol[:, idx, idx] ** 2
+            ok = bool(np.all(values > 0))
+        except np.linalg.LinAlgError:
+            ok = False
+        if not ok:
+            raise ConditioningError(
+                f"conditional variance is not positive in a lookahead: the prior is numerically "
+                f"singular ({self._describe}); increase nugget or reduce lengthscale"
+            )
+        new = flush_tiny(np.linalg.inv(chol) @ g)  # (E, n, N)
+        self._vt[:, :, k : k + n] = new.transpose(0, 2, 1)
+        self.k = k + n
+        self.diag -= np.einsum("ejn,ejn->en", new, new)
+        ee, ii = np.nonzero(fresh)
+        self.conditioned[ee, cells[ee, ii]] = True
+        self.diag[ee, cells[ee, ii]] = 0.0
+        return np.where(fresh, values, 1.0)
+
+    def begin_timestep(self, n_robots: int) -> None:
+        """Start planning a timestep of ``n_robots`` placements."""
+        e = self.n_worlds
+        self.b = 0
+        self._pc = np.zeros((e, n_robots), dtype=np.intp)  # pending cells
+        self._pf = np.zeros((e, n_robots), dtype=bool)  # ... and whether each is fresh
+        self._linv = np.zeros((e, n_robots, n_robots))  # L_P⁻¹
+        self._vp = np.zeros((e, n_robots, self.capacity))  # V[:, P]ᵀ (0 for non-fresh)
+
+    def query(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """c_u(S ∪ P) at ``cells`` (E, m) not conditioned on; also V[:, u] (E, k, m) and
+        L_P⁻¹ C_P,u (E, |P|, m) (None while P is empty), which ``add`` takes for the chosen cell."""
+        e, m = cells.shape
+        k, b = self.k, self.b
+        worlds = self._worlds[:e, None]
+        vq = self._vt[worlds, cells, :k].transpose(0, 2, 1)  # (E, k, m)
+        var = self.diag[worlds, cells]
+        if not b:
+            return var, vq, None
+        cross = self.matrix[self._pc[:, :b, None], cells[:, None, :]]  # (E, b, m)
+        cross = cross * self._pf[:, :b, None]
+        if k:
+            cross -= self._vp[:, :b, :k] @ vq
+        x = self._linv[:, :b, :b] @ cross
+        return var - np.einsum("ebm,ebm->em", x, x), vq, x
+
+    def add(
+        self,
+        cells: np.ndarray,
+        fresh: np.ndarray,
+        var: np.ndarray,
+        vq: np.ndarray,
+        x: np.ndarray | None,
+    ) -> None:
+        """Place one more cell per world (E,): its ``var``, ``vq`` (E, k) and ``x`` (E, |P|) are
+        the chosen column of ``query``'s answer."""
+        b, k = self.b, self.k
+        s = np.sqrt(np.where(fresh, var, 1.0))
+        if b:
+            assert x is not None
+            xf = x * fresh[:, None]
+            self._linv[:, b, :b] = -np.einsum("eb,ebc->ec", xf, self._linv[:, :b, :b]) / s[:, None]
+        self._linv[:, b, b] = 1.0 / s
+        self._vp[:, b, :k] = vq * fresh[:, None]
+        self._pc[:, b] = cells
+        self._pf[:, b] = fresh
+        self.b = b + 1
+
+    def end_timestep(self) -> None:
+        """Fold the pending block into the committed rows (``push``)."""
+        if self.b:
+            self.push(self._pc[:, : self.b], self._pf[:, : self.b])
+        self.b = 0
+
+
+class PlanStart:
+    """One world of a ``BatchedInformationState`` as a lookahead's starting point: each
+    conditioner's matrix given the world's visits, M_S = M − VᵀV (V its whitened rows: the
+    Schur complement of M_SS, exactly 0 in the rows and columns of S), computed once and shared by
+    every ``BatchedPlan`` made from it.
+
+    :param base: the state.
+    :param world: which of its worlds.
+    """
+
+    def __init__(self, base: BatchedInformationState, world: int = 0) -> None:
+        self.prior, self.reward = base.prior, base.reward
+        self.visited = base.visited[world].copy()
+        self.parts: list[tuple[np.ndarray, np.ndarray, str] | None] = []
+        for cond in (base.covariance, base.precision):
+            if cond is None:
+                self.parts.append(None)
+                continue
+            v = cond._v[world, : cond.k]
+            matrix = cond.matrix - v.T @ v
+            matrix[self.visited] = 0.0
+            matrix[:, self.visited] = 0.0
+            self.parts.append((matrix, cond.diag[world].copy(), cond._describe))
+
+
+class BatchedPlan:
+    """E copies of one world, planned a timestep at a time, robot by robot: ``gains`` of
+    candidate cells given the visits so far (this timestep's included), ``place`` one of them,
+    ``end_timestep`` to commit the timestep. The rewards are those of ``InformationState``
+    (``mi_gain`` or ``eq4``), exact: a cell visited or taken earlier in the timestep earns 0.
+
+    :param start: the world (a ``PlanStart``).
+    :param n_worlds: E copies.
+    :param capacity: how many robot-steps will be planned (columns to reserve).
+    """
+
+    def __init__(self, start: PlanStart, n_worlds: int, capacity: int) -> None:
+        self.prior = start.prior
+        self.reward = start.reward
+        self.n_worlds = n_worlds
+        plans = [
+            None
+            if part is None
+            else PlanConditioner.given(*part[:2], start.visited, n_worlds, capacity, part[2])
+            for part in start.parts
+        ]
+        assert plans[0] is not None  # the covariance is always there
+        self.covariance: PlanConditioner = plans[0]
+        self.precision: PlanConditioner | None = plans[1]
+        self._query: tuple | None = None
+        self._taken = self.covariance.conditioned.copy()  # visited, or placed in this timestep
+
+    def begin_timestep(self, n_robots: int) -> None:
+        """Start a timestep of ``n_robots`` placements (in index order)."""
+        self.covariance.begin_timestep(n_robots)
+        if self.precision is not None:
+            self.precision.begin_timestep(n_robots)
+        self._taken = self.covariance.conditioned.copy()
+
+    def gains(self, cells: np.ndarray, on_grid: np.ndarray) -> np.ndarray:
+        """The reward of each of ``cells`` (E, m) (0 where ``on_grid`` is False, visited, or
+        taken earlier in this timestep)."""
+        safe = np.where(on_grid, cells, 0)
+        e = self.covariance._worlds[: len(cells), None]
+        fresh = on_grid & ~self._taken[e, safe]
+        var, vq, x = self.covariance.query(safe)
+        if self.precision is not None:
+            lam, lq, lx = self.precision.query(safe)
+        else:
+            lam, lq, lx = self.prior.precision_diag[safe], None, None
+        if not np.all((var > 0) | ~fresh) or not np.all((lam > 0) | ~fresh):
+            raise ConditioningError(
+                "conditional variance is not positive in a lookahead: the prior is numerically "
+                f"singular ({self.covariance._describe}); increase nugget or reduce lengthscale"
+            )
+        gains = np.zeros(cells.shape)
+        gains[fresh] = 0.5 * np.log(var[fresh] * lam[fresh])
+        self._query = (safe, fresh, gains, (var, vq, x), (lam, lq, lx))
+        return gains
+
+    def place(self, index: np.ndarray) -> np.ndarray:
+        """Place, in every world e, the cell ``index[e]`` of the last ``gains`` query; returns
+        each world's reward."""
+        assert self._query is not None, "place() needs a gains() query first"
+        safe, fresh, gains, sigma, lam = self._query
+        e = np.arange(self.n_worlds)
+        cells, new = safe[e, index], fresh[e, index]
+        for cond, (var, vq, x) in ((self.covariance, sigma), (self.precision, lam)):
+            if cond is not None:
+                cond.add(
+                    cells,
+                    new,
+                    var[e, index],
+                    vq[e, :, index],
+                    None if x is None else x[e, :, index],
+                )
+        self._taken[e, cells] |= new
+        self._query = None
+        return gains[e, index]
+
+    def end_timestep(self) -> None:
+        """Commit the timestep's placements."""
+        self.covariance.end_timestep()
+        if self.precision is not None:
+            self.precision.end_timestep()
+        self._taken = self.covariance.conditioned.copy()

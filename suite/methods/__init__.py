@@ -5,7 +5,17 @@ below), or ship it in your own package under the ``mfis_suite.methods`` entry-po
 (``suite.methods.plugins``). Studies, commands and tests pick it up from ``METHODS``.
 """
 
-from suite.methods import dqn, lawnmower, mf_lstm_dqn, ppo, qrdqn, recurrent_ppo, rw, sspg  # noqa: F401
+from suite.methods import (  # noqa: F401
+    dqn,
+    lawnmower,
+    mf_lstm_dqn,
+    ppo,
+    qrdqn,
+    recurrent_ppo,
+    rollout,
+    rw,
+    sspg,
+)
 from suite.methods.base import METHODS, Budget, Method, make, register
 from suite.methods.plugins import ENTRY_POINT_GROUP, load_plugins
 

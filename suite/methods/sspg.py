@@ -2,7 +2,9 @@
 
 Robot by robot in index order, each robot takes the on-grid move with the largest immediate reward
 given the shared state, which includes the moves of the robots before it in this timestep; ties
-(within ``tie_tol``) are broken at random with the episode's generator.
+(within ``tie_tol``) are broken at random with the episode's generator, as the paper's baseline
+does, or with ``tie_break="first"`` by the lowest action index: that deterministic SSPG is the base
+policy of ``rollout``.
 """
 
 from __future__ import annotations
@@ -12,19 +14,29 @@ import numpy as np
 from suite.env import EnvConfig, InfoSamplingEnv
 from suite.methods.base import Method, register
 
+TIE_BREAKS = ("random", "first")
+
 
 @register
 class SharedStatePredictiveGreedy(Method):
-    """:param tie_tol: gains within this of the best (absolute, in nats) count as ties."""
+    """:param tie_tol: gains within this of the best (absolute, in nats) count as ties.
+    :param tie_break: ``"random"`` (the episode's generator) or ``"first"`` (the lowest action
+        index: deterministic).
+    """
 
     name = "sspg"
     summary = "shared-state predictive greedy: best immediate reward, robots in index order"
 
-    def __init__(self, config: EnvConfig, tie_tol: float = 1e-12) -> None:
+    def __init__(
+        self, config: EnvConfig, tie_tol: float = 1e-12, tie_break: str = "random"
+    ) -> None:
         super().__init__(config)
         if not tie_tol >= 0:
             raise ValueError(f"tie_tol must be a number ≥ 0, got {tie_tol!r}")
+        if tie_break not in TIE_BREAKS:
+            raise ValueError(f"tie_break must be one of {TIE_BREAKS}, got {tie_break!r}")
         self.tie_tol = float(tie_tol)
+        self.tie_break = tie_break
 
     def act(self, env: InfoSamplingEnv, observations: dict[str, np.ndarray]) -> dict[str, int]:
         actions = {}
@@ -34,7 +46,8 @@ class SharedStatePredictiveGreedy(Method):
                 on_grid = plan.targets(i)[1]
                 best = gains[on_grid].max()
                 ties = np.flatnonzero(on_grid & (gains >= best - self.tie_tol))
-                action = int(ties[0] if len(ties) == 1 else self.rng.choice(ties))
+                first = len(ties) == 1 or self.tie_break == "first"
+                action = int(ties[0] if first else self.rng.choice(ties))
                 plan.place(i, action)
                 actions[agent] = action
         return actions

@@ -90,3 +90,113 @@ def test_bound_needs_start_cells():
         upper_bound(EnvConfig(height=4, width=4, n_robots=1, budget=2))
     with pytest.raises(ValueError, match="distinct"):
         upper_bound(EnvConfig(height=4, width=4, n_robots=2, budget=2), [(0, 0), (0, 0)])
+
+
+# ------------------------------------------------------------------------------ block bound
+def _set_optimum(config, starts, k):
+    """max g(X) = F(V_0 ∪ X) − F(V_0) over every set X of at most k reachable new cells, by direct
+    log-determinants of the prior's blocks (no conditioning code), all sizes enumerated."""
+    from suite.env import prior_of
+
+    prior = prior_of(config)
+    sigma, lam = prior.covariance(), prior.precision()
+    s0 = [r * config.width + c for r, c in starts]
+    free = np.flatnonzero(reachable_cells(config, starts))
+    free = np.setdiff1d(free, s0)
+
+    def f(sets):  # F(V_0 ∪ X) for a stack of sets X of one size
+        cells = np.array([s0 + list(x) for x in sets])
+        rows, cols = cells[:, :, None], cells[:, None, :]
+        return 0.5 * (
+            np.linalg.slogdet(sigma[rows, cols])[1] + np.linalg.slogdet(lam[rows, cols])[1]
+        )
+
+    base = float(f([()])[0])
+    best, best_size = 0.0, 0
+    for size in range(1, min(k, len(free)) + 1):
+        top = float(f(list(itertools.combinations(free.tolist(), size))).max()) - base
+        if top > best:
+            best, best_size = top, size
+    full = float(f([tuple(free.tolist())])[0]) - base if len(free) <= 16 else None
+    return best, best_size, full
+
+
+SET_WORLDS = [
+    # (config, starts, block): the whole grid one block (exact), and partitions of it
+    (EnvConfig(height=4, width=4, n_robots=2, budget=7), [(0, 0), (3, 2)], (4, 4)),
+    (EnvConfig(height=4, width=4, n_robots=2, budget=7, lengthscale=1.6), [(1, 1), (2, 3)], (4, 4)),
+    (EnvConfig(height=3, width=5, n_robots=1, budget=9, lengthscale=0.7), [(1, 2)], (3, 5)),
+    (EnvConfig(height=4, width=5, n_robots=2, budget=8), [(0, 4), (3, 0)], (2, 3)),
+    (EnvConfig(height=4, width=5, n_robots=2, budget=2, lengthscale=1.3), [(0, 0), (3, 4)], (2, 2)),
+    (
+        EnvConfig(height=5, width=4, n_robots=3, budget=6, lengthscale=0.8),
+        [(0, 0), (2, 2), (4, 3)],
+        (3, 3),
+    ),
+]
+
+
+@pytest.mark.parametrize("case", range(len(SET_WORLDS)))
+def test_block_bound_is_never_below_the_set_optimum_and_exact_on_one_block(case):
+    """The block bound against the best *set* of at most K reachable cells, by brute force; on
+    worlds whose K covers most of the grid, so the optimum sits where F is no longer monotone (more
+    cells would lower it). With one block covering the grid the bound is that optimum itself."""
+    from suite.bounds import block_bound
+
+    config, starts, block = SET_WORLDS[case]
+    k = config.n_robots * config.budget_moves
+    optimum, size, full = _set_optimum(config, starts, k)
+    bound = block_bound(config, starts, block)
+    assert bound >= optimum - 1e-9
+    if block == (config.height, config.width):
+        assert bound == pytest.approx(optimum, abs=1e-6)
+    if case < 3:  # the non-monotone part is reached: the optimum holds fewer cells than allowed
+        assert size < min(k, config.n_cells - config.n_robots) and full < optimum
+    greedy = upper_bound(config, starts, block=None)
+    assert upper_bound(config, starts, block=block) == pytest.approx(min(greedy, bound))
+
+
+def test_block_bound_is_tighter_than_the_greedy_prefix_bound_on_the_fig4_world():
+    from suite.bounds import block_bound, greedy_prefix_bound
+    from suite.env.rules import draw_starts
+
+    config = EnvConfig(height=19, width=19, n_robots=7, budget_pct=40.0, starts="fixed")
+    starts = [divmod(int(c), 19) for c in draw_starts(config, np.random.default_rng(0))]
+    old, new = greedy_prefix_bound(config, starts), block_bound(config, starts)
+    assert new < 0.85 * old  # measured: 239 → 188 nats
+    assert upper_bound(config, starts) == new
+    sspg = evaluate(config.replace(starts=starts), "sspg", episodes=1, seed=0)["objective"].iloc[0]
+    assert sspg <= new
+
+
+def test_subadditivity_over_disjoint_sets_by_direct_log_determinants():
+    """The step the block bound rests on: g(X_1 ∪ X_2) ≤ g(X_1) + g(X_2) for disjoint sets, monotone
+    or not, on random worlds and random sets (large ones included)."""
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        h, w = (int(x) for x in rng.integers(3, 7, size=2))
+        config = EnvConfig(
+            height=h, width=w, n_robots=1, budget=1, lengthscale=float(rng.uniform(0.5, 1.8))
+        )
+        cells = rng.permutation(h * w)
+        n0, n1, n2 = (int(x) for x in rng.integers(1, max(2, h * w // 3), size=3))
+        s0, x1, x2 = (
+            cells[:n0].tolist(),
+            cells[n0 : n0 + n1].tolist(),
+            cells[n0 + n1 : n0 + n1 + n2].tolist(),
+        )
+        union = objective_of_cells(config, s0, x1 + x2)
+        parts = objective_of_cells(config, s0, x1) + objective_of_cells(config, s0, x2)
+        assert union <= parts + 1e-9
+
+
+def test_block_bound_rejects_bad_blocks_and_offsets():
+    from suite.bounds import block_bound
+
+    config = EnvConfig(height=6, width=6, n_robots=1, budget=3, starts=[(0, 0)])
+    with pytest.raises(ValueError, match="at most 16 cells are enumerated exactly, got 5×4"):
+        block_bound(config, block=(5, 4))
+    with pytest.raises(ValueError, match="block must be two integers ≥ 1"):
+        block_bound(config, block=(0, 2))
+    with pytest.raises(ValueError, match=r"offsets must lie in \[0, 3\) × \[0, 4\)"):
+        block_bound(config, offsets=[(3, 0)])

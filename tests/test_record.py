@@ -74,8 +74,9 @@ def test_the_record_is_paper_scale_made_by_one_code_version_and_small():
 
 def test_every_committed_cell_verifies_and_belongs_to_its_study():
     """Each stored cell of the record passes the store's own check (checksum of the compressed
-    rows, count, key, configuration, code) against the study's [paper] sweep: the next run
-    resumes from all of them."""
+    rows, count, key, configuration) against the study's [paper] sweep. A record made by older
+    code than this checkout's still verifies (its cells are kept, not reused by a run); the
+    README says which code made it (``provenance``), and the test above that it is one version."""
     from suite.study.spec import cell_key, expand
     from suite.study.store import CellStore
 
@@ -88,5 +89,5 @@ def test_every_committed_cell_verifies_and_belongs_to_its_study():
         stored = {p.name.removesuffix(".json") for p in folder.glob("*.json")}
         assert stored <= set(keys), f"{name}: cells of another sweep are stored"
         assert not list(folder.glob("*.csv")), f"{name}: uncompressed cells"
-        store = CellStore(folder, create=False)
+        store = CellStore(folder, create=False, reuse_stale=True)
         assert store.finished(cells, keys) == len(stored), f"{name}: {store.redone}"

@@ -30,8 +30,39 @@ def _duration(seconds: float) -> str:
     return f"{hours} h {minutes:02d} min" if hours else f"{minutes} min {secs:02d} s"
 
 
+def provenance(results: Path) -> str:
+    """Which code made the record (the suite's source fingerprint and the commits the metas
+    name), and whether it is this checkout's code."""
+    from suite.study.store import code_fingerprint
+
+    prints, commits = set(), []
+    for name in record_studies():
+        meta = results / name / "meta.json"
+        if meta.is_file():
+            data = json.loads(meta.read_text())
+            prints.add(data["code_fingerprint"])
+            if data["git_commit"][:7] not in commits:
+                commits.append(data["git_commit"][:7])
+    if not prints:
+        return "*(no study of the record has finished)*"
+    shown = ", ".join(f"`{p}`" for p in sorted(prints))
+    line = (
+        f"**Code.** The record was made by the suite source with fingerprint {shown} "
+        f"(`suite.study.store.code_fingerprint`; commit{'s' if len(commits) > 1 else ''} "
+        f"{', '.join(f'`{c}`' for c in commits)}, clean tree). "
+    )
+    if prints == {code_fingerprint()}:
+        return line + "It is this checkout's code."
+    return line + (
+        "**This checkout's code has changed since**, so the record does not show what the code "
+        "does now; `python -m suite.study all --workers 2` remakes it (stored cells made by other "
+        "code run again)."
+    )
+
+
 def tables(results: Path) -> str:
-    """The two markdown tables: the claims with their verdicts, then each study's cost."""
+    """The two markdown tables: the claims with their verdicts, then each study's cost; then
+    which code made them."""
     claims_rows, cost_rows = [], []
     for name in record_studies():
         spec = load_spec(name)
@@ -73,6 +104,8 @@ def tables(results: Path) -> str:
             "| study | wall time on this machine | cells | redo it |",
             "|---|---|---:|---|",
             *cost_rows,
+            "",
+            provenance(results),
         ]
     )
 

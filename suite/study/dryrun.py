@@ -14,8 +14,9 @@ shipped with the package (``suite/data/bench/``):
   a convergence cell trains MF-LSTM-DQN for its training episodes, a scaling cell for its warm-up
   and timed episodes;
 - evaluating: the cell's evaluation robot-steps (episodes × robots × moves, once per evaluated
-  checkpoint) at ``env.csv``'s random-rollout rate, or at its SSPG-decision rate for SSPG, taken
-  from the bench world nearest the cell's (by grid cells and robots).
+  checkpoint) at ``env.csv``'s random-rollout rate, at its SSPG-decision rate for SSPG, or at its
+  rollout-decision rate for the rollout planner, taken from the bench world nearest the cell's (by
+  grid cells and robots).
 
 The rates are taken as constant per robot-step (a larger grid or team costs more per step than its
 bench world; ``scaling.csv`` shows a fixed cost per episode that makes small teams dearer). Not
@@ -61,13 +62,14 @@ class Rates:
 
     #: learner → robot-steps of training per second (learners.csv)
     train: dict[str, float] = field(default_factory=dict)
-    #: bench worlds of env.csv: (height, width, robots) → {"rollout": .., "sspg": ..}
+    #: bench worlds of env.csv: (height, width, robots) → {"rollout": .., "sspg": .., "planner": ..}
     env: dict[tuple[int, int, int], dict[str, float]] = field(default_factory=dict)
     #: file name → the path it was read from
     sources: dict[str, Path] = field(default_factory=dict)
 
     def env_rate(self, config: EnvConfig, what: str) -> tuple[float, tuple[int, int, int]] | None:
-        """The ``what`` rate ("rollout" or "sspg") of the bench world nearest ``config``."""
+        """The ``what`` rate ("rollout": random-rollout robot-steps, "sspg" or "planner": the
+        rollout method's decisions) of the bench world nearest ``config``."""
         worlds = [w for w, r in self.env.items() if what in r]
         if not worlds:
             return None
@@ -92,7 +94,11 @@ def load_rates(results_dir: str | os.PathLike) -> Rates:
     path = bench_file(results_dir, "env.csv")
     if path is not None:
         rates.sources["env.csv"] = path
-        names = {"random_rollout_robot_steps": "rollout", "sspg_decisions": "sspg"}
+        names = {
+            "random_rollout_robot_steps": "rollout",
+            "sspg_decisions": "sspg",
+            "rollout_decisions": "planner",
+        }
         for row in _rows(path):
             if row.get("benchmark") in names:
                 world = (int(row["height"]), int(row["width"]), int(row["n_robots"]))
@@ -143,12 +149,15 @@ def cell_cost(cell: dict[str, Any], rates: Rates) -> CellCost:
         else:
             missing.append(f"{method} training (learners.csv)")
     if eval_steps:
-        what = "sspg" if method == "sspg" else "rollout"
+        what = {"sspg": "sspg", "rollout": "planner"}.get(method, "rollout")
         found = rates.env_rate(config, what)
         if found is not None:
             seconds += eval_steps / found[0]
         else:
-            missing.append(f"{'SSPG decisions' if what == 'sspg' else 'evaluation'} (env.csv)")
+            label = {"sspg": "SSPG decisions", "planner": "rollout decisions"}.get(
+                what, "evaluation"
+            )
+            missing.append(f"{label} (env.csv)")
     return CellCost(train_steps, eval_steps, None if missing else seconds, missing)
 
 

@@ -77,10 +77,12 @@ def _vecenv_throughput(
 def _recurrent_ppo_sb3_defaults(config: EnvConfig, quick: bool) -> dict:
     """RecurrentPPO with sb3-contrib's own default hyperparameters, as a reference row."""
     from sb3_contrib import RecurrentPPO
+    from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.vec_env import VecMonitor
 
     venv = VecMonitor(MeanFieldVecEnv(config, n_worlds=4))
     model = RecurrentPPO("MlpLstmPolicy", venv, seed=0, device="cpu")
+    model.set_logger(Logger(folder=None, output_formats=[]))  # no SB3-<date> temp folder
     timesteps = model.n_steps * venv.num_envs * (1 if quick else 2)
     start = time.perf_counter()
     model.learn(timesteps)

@@ -141,49 +141,59 @@ class BatchedInformationState:
         return self.covariance.diag
 
 
-class PlanConditioner(BatchedConditioner):
-    """A ``BatchedConditioner`` whose current timestep is planned robot by robot (a lookahead).
+class PlanConditioner:
+    """``BatchedConditioner``'s mathematics for a lookahead: E copies of one world, the current
+    timestep planned robot by robot.
 
-    It starts from one world's state S already folded into its matrix, M_S = M − M_·S M_SS⁻¹ M_S·
+    It starts from the world's state S already folded into its matrix, M_S = M − M_·S M_SS⁻¹ M_S·
     (``PlanStart``), so that the rows it keeps, V, cover only the cells placed by the plan: a
-    completion that adds k cells reads k rows, not |S| + k. On top of V it keeps a *pending* block
-    P of the cells placed so far in the timestep: their whitened rows V[:, P], the inverse of the
-    Cholesky factor L_P of the conditional matrix C_PP = (M_S)_PP − V[:, P]ᵀ V[:, P], and which of
-    them are fresh. A query at m cells u costs O(|P| · k · m) per world instead of the O(k · N) a
-    full update costs:
+    completion that adds k cells reads k rows, not |S| + k. V is stored cells first, (E, N, k), so
+    that a query gathers contiguous rows. On top of V it keeps a *pending* block P of the cells
+    placed so far in the timestep: their whitened rows V[:, P], the inverse of the Cholesky factor
+    L_P of the conditional matrix C_PP = (M_S)_PP − V[:, P]ᵀ V[:, P], and which of them are fresh.
+    A query at m cells u costs O(|P| · k · m) per world instead of the O(k · N) a full update
+    costs:
 
         c_u(S ∪ P) = c_u(S) − ‖L_P⁻¹ C_P,u‖²,   C_P,u = (M_S)_P,u − V[:, P]ᵀ V[:, u].
 
-    A cell that earns nothing joins P as a unit row (zero cross terms), as in ``push``.
-    ``end_timestep`` folds P into V with ``push``, one batched product for the whole block.
+    A cell that earns nothing joins P as a unit row (zero cross terms), as in
+    ``BatchedConditioner.push``. ``end_timestep`` folds P into V with ``push``, one batched
+    product for the whole block.
+
+    :param matrix: M_S (N × N), the world's matrix given its visits.
+    :param diag: its diagonal c_u(S) (0 on visited cells).
+    :param conditioned: the visited cells (N,).
+    :param n_worlds: E copies.
+    :param capacity: columns to reserve (robot-steps the plan will place).
+    :param describe: the prior's parameters, for error messages.
     """
 
-    @classmethod
-    def given(
-        cls,
+    def __init__(
+        self,
         matrix: np.ndarray,
         diag: np.ndarray,
         conditioned: np.ndarray,
         n_worlds: int,
         capacity: int,
         describe: str,
-    ) -> PlanConditioner:
-        """``n_worlds`` copies of a world whose conditional matrix given its visits is ``matrix``
-        (its diagonal ``diag``, the visited cells ``conditioned``), room for ``capacity`` columns."""
-        out = cls(matrix, n_worlds, max(capacity, 1), describe)
-        out.diag[:] = diag
-        out.conditioned[:] = conditioned
-        return out
-
-    def reset(self) -> None:
-        super().reset()
-        # V with cells first, (E, N, capacity): a query gathers m contiguous rows, not m columns
-        self._vt = np.zeros((self.n_worlds, self.n_cells, self.capacity))
+    ) -> None:
+        self.matrix = matrix
+        self.n_worlds = n_worlds
+        self.n_cells = matrix.shape[0]
+        self.capacity = max(int(capacity), 1)
+        self._describe = describe
+        self._worlds = np.arange(n_worlds)
+        self._vt = np.zeros((n_worlds, self.n_cells, self.capacity))
+        self.k = 0
+        self.diag = np.broadcast_to(diag, (n_worlds, self.n_cells)).copy()
+        self.conditioned = np.broadcast_to(conditioned, (n_worlds, self.n_cells)).copy()
         self.begin_timestep(0)
 
     def push(self, cells: np.ndarray, fresh: np.ndarray) -> np.ndarray:
-        """``BatchedConditioner.push`` on the cells-first rows; the rows of conditioned cells are
-        left as they come out (never read: a conditioned cell is never fresh again)."""
+        """``BatchedConditioner.push`` on the cells-first rows: condition world e on
+        ``cells[e, i]`` where ``fresh[e, i]``; returns each one's c given S and the cells before
+        it (1.0 where not fresh). The rows of conditioned cells are left as they come out (never
+        read again: a conditioned cell is never fresh)."""
         e, n = cells.shape
         k = self.k
         if k + n > self.capacity:
@@ -318,7 +328,7 @@ class BatchedPlan:
         plans = [
             None
             if part is None
-            else PlanConditioner.given(*part[:2], start.visited, n_worlds, capacity, part[2])
+            else PlanConditioner(*part[:2], start.visited, n_worlds, capacity, part[2])
             for part in start.parts
         ]
         assert plans[0] is not None  # the covariance is always there

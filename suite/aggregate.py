@@ -35,9 +35,10 @@ INPUTS = {
     "paper": "paper input",
     "local": "with uncertainty patches",
     "global": "with the global uncertainty map",
+    "gains": "with patches and one-step gains",
 }
 #: the order inputs are reported in: the paper's own first
-INPUT_ORDER = ("paper", "local", "global")
+INPUT_ORDER = ("paper", "local", "global", "gains")
 
 
 def learns(method: str) -> bool:

@@ -72,10 +72,11 @@ LEARNERS = {
     "RecurrentPPO": ("#5F4B00", "#C9B800", "P"),  # olive: dark yellow and yellow
 }
 #: the input variants of a learner: (shade, line style, fill)
-VARIANTS = {
+VARIANTS: dict[str, tuple[int, str | tuple[float, tuple[float, ...]], str]] = {
     INPUTS["paper"]: (0, "-", "full"),
     INPUTS["local"]: (1, "--", "none"),
     INPUTS["global"]: (0, ":", "left"),
+    INPUTS["gains"]: (1, (0, (3.0, 1.0, 1.0, 1.0)), "right"),
 }
 HEURISTICS = {
     "SSPG": Style("#000000", "D", "-."),

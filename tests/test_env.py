@@ -211,8 +211,10 @@ def test_planner_gains_equal_step_rewards():
         ),
         EnvConfig(height=3, width=3, n_robots=5, budget=7, starts="fixed"),
         EnvConfig(height=12, width=12, n_robots=6, budget=9, lengthscale=1.7, nugget=1e-7),
+        EnvConfig(height=6, width=7, n_robots=3, budget=8, obs_mode="gains"),
+        EnvConfig(height=5, width=5, n_robots=4, budget=6, obs_mode="gains", reward="eq4"),
     ],
-    ids=["paper", "local-eq4", "global-ill-conditioned", "crowded", "12x12"],
+    ids=["paper", "local-eq4", "global-ill-conditioned", "crowded", "12x12", "gains", "gains-eq4"],
 )
 def test_vectorised_world_batch_equals_the_env_step_by_step(config):
     from suite.env import world_batch
@@ -247,3 +249,35 @@ def test_world_batch_falls_back_where_it_cannot_vectorise():
         world_batch(EnvConfig(height=5, width=5, n_robots=2, reward="diag"), 2, vectorised=True)
     with pytest.raises(ValueError, match="n_worlds must be an integer ≥ 1"):
         world_batch(EnvConfig(), 0)
+
+
+@pytest.mark.parametrize("reward", ["mi_gain", "eq4", "diag"])
+def test_gains_input_is_each_moves_reward_by_direct_log_determinants(reward):
+    """``obs_mode="gains"``: the last 8 entries of a robot's observation are the reward each move
+    would earn given the cells visited so far (direct log-determinants), over the prior's best
+    single-cell gain, 0 off the grid and on visited cells, clipped to [0, 1]."""
+    from suite.env.env import gain_scale
+    from suite.gp import reference as ref
+
+    config = EnvConfig(height=5, width=6, n_robots=3, budget=5, obs_mode="gains", reward=reward)
+    env = InfoSamplingEnv(config)
+    obs, _ = env.reset(seed=3)
+    sigma, scale = env.prior_covariance(), gain_scale(env.prior)
+    rng = np.random.default_rng(0)
+    seen_zero = seen_positive = 0
+    while env.agents:
+        visited = {r * config.width + c for r, c in env.visited_cells}
+        for i, agent in enumerate(env.agents):
+            got = obs[agent][-8:]
+            for a, (dr, dc) in enumerate(MOVES):
+                r, c = env.positions[i] + (dr, dc)
+                if not (0 <= r < config.height and 0 <= c < config.width):
+                    assert got[a] == 0.0
+                    continue
+                want = ref.reward(sigma, visited, r * config.width + c, reward, extended=True)
+                assert got[a] == pytest.approx(np.clip(want / scale, 0, 1), abs=1e-6)
+                seen_zero += want <= 0
+                seen_positive += want > 0
+        obs, *_ = env.step(dict(zip(env.agents, rng.integers(0, 8, size=3).tolist())))
+    assert seen_zero and seen_positive
+    assert env.observation_space("robot_0").shape == (3 + 2 * 25 + 8,)

@@ -19,8 +19,14 @@ from typing import Any
 import numpy as np
 
 from suite.env.config import MOVES, EnvConfig, require_int
-from suite.env.env import InfoSamplingEnv, prior_of
-from suite.env.rules import draw_starts, observation_dim, observations
+from suite.env.env import InfoSamplingEnv, gain_scale, prior_of
+from suite.env.rules import (
+    draw_starts,
+    move_gain_features,
+    move_targets,
+    observation_dim,
+    observations,
+)
 from suite.gp import ConditioningError, mutual_information
 from suite.gp.batched import BatchedInformationState
 from suite.gp.prior import DENSE_CELLS
@@ -165,6 +171,7 @@ class VectorisedWorlds(WorldBatch):
             self.prior, config.reward, self.n_worlds, self.n_robots * (self.budget + 1)
         )
         self._prior_std = float(np.sqrt(self.prior.covariance_diag[0]))
+        self._gain_scale = gain_scale(self.prior)
         self._paths = np.zeros((self.n_worlds, self.budget + 1, self.n_robots, 2), np.int64)
         self._positions = np.zeros((self.n_worlds, self.n_robots, 2), np.int64)
         self._returns = np.zeros((self.n_worlds, self.n_robots))
@@ -223,7 +230,20 @@ class VectorisedWorlds(WorldBatch):
                     f"(lengthscale={cfg.lengthscale}, nugget={cfg.nugget})"
                 )
             std = np.sqrt(np.where(visited, 0.0, var)) / self._prior_std
-        return observations(cfg, self._positions, self._timestep, std, visited)
+        gains = None
+        if cfg.obs_mode == "gains":  # the rewards of InformationState.gains, from the diagonals
+            cells, ok = move_targets(cfg, self._positions)
+            worlds = np.arange(self.n_worlds)[:, None, None]
+            fresh = ok & ~self._state.visited[worlds, cells]
+            var = self._state.covariance.diag[worlds, cells]
+            if self._state.precision is not None:
+                lam = self._state.precision.diag[worlds, cells]
+            else:
+                lam = self.prior.precision_diag[cells]
+            values = np.zeros(cells.shape)
+            values[fresh] = 0.5 * np.log(var[fresh] * lam[fresh])
+            gains = move_gain_features(values, fresh, self._gain_scale)
+        return observations(cfg, self._positions, self._timestep, std, visited, gains)
 
     @property
     def positions(self) -> np.ndarray:

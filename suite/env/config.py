@@ -13,7 +13,9 @@ from typing import Any, Union
 
 from suite.gp.information import REWARDS
 
-OBS_MODES = ("paper", "local", "global")
+OBS_MODES = ("paper", "local", "global", "gains")
+#: the inputs that carry the (2k+1)² patches
+PATCH_MODES = ("local", "gains")
 START_MODES = ("random", "fixed")
 #: (drow, dcol) of the 8 actions, in index order N, NE, E, SE, S, SW, W, NW.
 MOVES = ((-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1))
@@ -99,9 +101,10 @@ class EnvConfig:
     start_seed: int = 0
     """Seed of the start cells when ``starts="fixed"``."""
     obs_mode: str = "paper"
-    """``paper`` (own position, budget left), ``local`` (+ patches), ``global`` (+ whole std map)."""
+    """``paper`` (own position, budget left), ``local`` (+ patches), ``global`` (+ whole std map),
+    ``gains`` (+ patches and the one-step gain of each of the 8 moves)."""
     patch_radius: int = 2
-    """k of the (2k+1)² patches of ``obs_mode="local"``."""
+    """k of the (2k+1)² patches of ``obs_mode="local"`` and ``"gains"``."""
 
     def __post_init__(self) -> None:
         require_int("height", self.height, 1)
@@ -193,7 +196,10 @@ class EnvConfig:
         total = conditioners * 8 * (2 * n * cap + 2 * cap * cap)
         if n <= 1024:  # suite.gp.prior.DENSE_CELLS: Σ and Λ kept dense
             total += 2 * 8 * n * n
-        per_robot = 3 + (2 * (2 * self.patch_radius + 1) ** 2 if self.obs_mode == "local" else 0)
+        per_robot = 3 + (
+            2 * (2 * self.patch_radius + 1) ** 2 if self.obs_mode in PATCH_MODES else 0
+        )
+        per_robot += 8 if self.obs_mode == "gains" else 0
         per_robot += n if self.obs_mode == "global" else 0
         return int(total + 8 * 4 * self.n_robots * per_robot)
 

@@ -18,7 +18,13 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from suite.env.config import MOVES, EnvConfig
-from suite.env.rules import draw_starts, observation_dim, observations
+from suite.env.rules import (
+    draw_starts,
+    move_gain_features,
+    move_targets,
+    observation_dim,
+    observations,
+)
 from suite.gp import ConditioningError, GridPrior, InformationState, mutual_information
 
 _MOVES = np.array(MOVES, dtype=np.int64)
@@ -30,6 +36,12 @@ def grid_prior(
 ) -> GridPrior:
     """The (cached, read-only) prior of a grid; shared by every env with the same parameters."""
     return GridPrior(height, width, lengthscale, variance, nugget)
+
+
+def gain_scale(prior: GridPrior) -> float:
+    """The largest single-cell gain of the prior, max_y ½ log(Σ_yy Λ_yy): what the ``gains``
+    input divides each move's gain by."""
+    return float(np.max(0.5 * np.log(prior.covariance_diag * prior.precision_diag)))
 
 
 def prior_of(config: EnvConfig) -> GridPrior:
@@ -72,6 +84,7 @@ class InfoSamplingEnv(ParallelEnv):
             self.prior, cfg.reward, capacity=cfg.n_robots * (self.budget + 1)
         )
         self._prior_std = float(np.sqrt(self.prior.covariance_diag[0]))
+        self._gain_scale = gain_scale(self.prior)
         obs_space = spaces.Box(0.0, 1.0, shape=(observation_dim(cfg),), dtype=np.float32)
         act_space = spaces.Discrete(len(MOVES))
         self._observation_spaces = {a: obs_space for a in self.possible_agents}
@@ -199,11 +212,18 @@ class InfoSamplingEnv(ParallelEnv):
 
     # ------------------------------------------------------------------------- observations
     def _observation_array(self) -> np.ndarray:
-        std = visited = None
+        std = visited = gains = None
         if self.config.obs_mode != "paper":
             std = (self.posterior_std() / self._prior_std)[None]
             visited = self.visited_mask()[None]
-        return observations(self.config, self.positions[None], self.timestep, std, visited)[0]
+        if self.config.obs_mode == "gains":
+            cells, ok = move_targets(self.config, self.positions)
+            values = np.zeros(cells.shape)
+            values[ok] = self._state.gains(cells[ok])
+            gains = move_gain_features(values, ok, self._gain_scale)[None]
+        return observations(self.config, self.positions[None], self.timestep, std, visited, gains)[
+            0
+        ]
 
     def _infos(self) -> dict[str, dict]:
         return {

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from suite.env.config import EnvConfig
+from suite.env.config import MOVES, PATCH_MODES, EnvConfig
 
 
 def draw_starts(config: EnvConfig, rng: np.random.Generator) -> np.ndarray:
@@ -27,10 +27,13 @@ def draw_starts(config: EnvConfig, rng: np.random.Generator) -> np.ndarray:
 
 def observation_dim(config: EnvConfig) -> int:
     """Length of one robot's observation: own cell (2), budget left (1) and the GP features of
-    ``obs_mode`` (two (2k+1)² patches for ``local``, the whole map for ``global``)."""
+    ``obs_mode`` (two (2k+1)² patches for ``local``, the whole map for ``global``, the patches and
+    the 8 moves' one-step gains for ``gains``)."""
     n = 3
-    if config.obs_mode == "local":
+    if config.obs_mode in PATCH_MODES:
         n += 2 * (2 * config.patch_radius + 1) ** 2
+    if config.obs_mode == "gains":
+        n += len(MOVES)
     elif config.obs_mode == "global":
         n += config.n_cells
     return n
@@ -42,6 +45,7 @@ def observations(
     timestep: int,
     std: np.ndarray | None = None,
     visited: np.ndarray | None = None,
+    gains: np.ndarray | None = None,
 ) -> np.ndarray:
     """Every robot's observation in E worlds, (E, n, d) float32.
 
@@ -50,13 +54,15 @@ def observations(
     :param std: (E, height, width) posterior standard deviation over the prior's (0 at visited
         cells); needed unless ``obs_mode="paper"``.
     :param visited: (E, height, width) visited cells; needed for ``obs_mode="local"``.
+    :param gains: (E, n, 8) each robot's move gains over the prior's best single-cell gain,
+        in [0, 1] (``move_gain_features``); needed for ``obs_mode="gains"``.
     """
     cfg = config
     e, n = positions.shape[:2]
     scale = np.array([max(cfg.height - 1, 1), max(cfg.width - 1, 1)], dtype=np.float64)
     left = (cfg.budget_moves - timestep) / cfg.budget_moves
     parts = [positions / scale, np.full((e, n, 1), left)]
-    if cfg.obs_mode == "local":
+    if cfg.obs_mode in PATCH_MODES:
         assert std is not None and visited is not None
         k = cfg.patch_radius
         size = 2 * k + 1
@@ -73,4 +79,28 @@ def observations(
     elif cfg.obs_mode == "global":
         assert std is not None
         parts.append(np.broadcast_to(std.reshape(e, 1, -1), (e, n, cfg.n_cells)))
+    if cfg.obs_mode == "gains":
+        assert gains is not None
+        parts.append(gains)
     return np.concatenate(parts, axis=-1).astype(np.float32)
+
+
+def move_targets(config: EnvConfig, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The cell each of the 8 moves of every robot reaches, (E, n, 8) flat indices (0 where the
+    move leaves the grid), and the on-grid mask."""
+    target = positions[..., None, :] + np.array(MOVES)  # (E, n, 8, 2)
+    ok = (
+        (target[..., 0] >= 0)
+        & (target[..., 0] < config.height)
+        & (target[..., 1] >= 0)
+        & (target[..., 1] < config.width)
+    )
+    return np.where(ok, target[..., 0] * config.width + target[..., 1], 0), ok
+
+
+def move_gain_features(gains: np.ndarray, ok: np.ndarray, scale: float) -> np.ndarray:
+    """The ``gains`` input: each move's one-step gain (given the cells visited so far, not the
+    moves other robots make in the same timestep) over ``scale``, the prior's largest single-cell
+    gain max_y ½ log(Σ_yy Λ_yy); 0 off the grid and on visited cells, and a loss (late in an
+    episode a visit can lower the objective) shown as 0, so every value lies in [0, 1]."""
+    return np.clip(np.where(ok, gains, 0.0) / scale, 0.0, 1.0)

@@ -295,14 +295,15 @@ def check_world(trained: dict[str, Any] | None, config: EnvConfig, path: Path) -
     if not trained:
         return
     was = EnvConfig.from_dict(trained)
+    patches = ("local", "gains")
     if was.obs_mode != config.obs_mode or (
-        config.obs_mode == "local" and was.patch_radius != config.patch_radius
+        config.obs_mode in patches and was.patch_radius != config.patch_radius
     ):
         raise ValueError(
             f"model: {str(path)!r} was trained with obs_mode={was.obs_mode!r}"
-            f"{f', patch_radius={was.patch_radius}' if was.obs_mode == 'local' else ''}; this "
+            f"{f', patch_radius={was.patch_radius}' if was.obs_mode in patches else ''}; this "
             f"world has obs_mode={config.obs_mode!r}"
-            f"{f', patch_radius={config.patch_radius}' if config.obs_mode == 'local' else ''}"
+            f"{f', patch_radius={config.patch_radius}' if config.obs_mode in patches else ''}"
         )
     if config.obs_mode == "global" and (was.height, was.width) != (config.height, config.width):
         raise ValueError(

@@ -29,6 +29,14 @@ LEARNING = {
     # the paper's learner against SSPG (10.61 over 3 episodes): 600 episodes of local observations
     # gave 9.85, 11.60, 10.99 (0.93–1.09 × SSPG); with the paper's observations 6.68, 7.12, 7.04
     "mf_lstm_dqn": (LEARN_WORLD.replace(obs_mode="local"), 600 * 16, "sspg", 0.8),
+    # cloning 64 rollout episodes, then 512 robot-steps of PPO, with random starts and the local
+    # patches: 9.05, 8.88, 9.20 against SSPG's 9.66 (0.92-0.95×); the expert (rollout) makes 10.73
+    "ppo_imitation": (
+        LEARN_WORLD.replace(obs_mode="local", starts="random"),
+        512,
+        "sspg",
+        0.85,
+    ),
 }
 
 
@@ -194,3 +202,44 @@ def test_recurrent_ppo_sequence_path_matches_sb3_contrib_loop():
         for a, b in zip(*results):
             assert a.shape == b.shape
             th.testing.assert_close(a, b, rtol=1e-4, atol=1e-5)
+
+
+def test_imitation_demonstrations_hold_the_experts_episodes_and_returns():
+    from suite.evaluate import run_episode
+    from suite.methods import make
+    from suite.methods.imitation import demonstrations
+    from suite.vecenv import MeanFieldVecEnv
+
+    cfg = EnvConfig(height=6, width=5, n_robots=3, budget=5, starts="random", obs_mode="local")
+    venv = MeanFieldVecEnv(cfg, n_worlds=2)
+    venv.seed(3)
+    demos = demonstrations(venv, "sspg", episodes=3, gamma=1.0)  # rounded up to 2 batches of 2
+    steps = 2 * 2 * cfg.budget_moves * cfg.n_robots
+    assert demos["obs"].shape == (steps, venv.observation_space.shape[0])
+    assert demos["actions"].shape == demos["returns"].shape == (steps,)
+    assert len(demos["team_returns"]) == 4
+    # with γ = 1 the robots' returns at each episode's first step add up to the team's return
+    first = demos["returns"].reshape(2, cfg.budget_moves, 2, cfg.n_robots)[:, 0]
+    np.testing.assert_allclose(first.sum(axis=2).ravel(), demos["team_returns"], rtol=1e-5)
+    # the expert is deterministic SSPG: its team return is SSPG's (tie_break="first") from the
+    # same starts, replayed in an env
+    cells = demos["obs"].reshape(2, cfg.budget_moves, 2, cfg.n_robots, -1)[:, 0, :, :, :2]
+    scale = np.array([cfg.height - 1, cfg.width - 1])
+
+    for batch in range(2):
+        for world in range(2):
+            starts = [tuple(int(x) for x in np.rint(c * scale)) for c in cells[batch, world]]
+            replay = cfg.replace(starts=starts)
+            want = run_episode(InfoSamplingEnv(replay), make("sspg", replay, tie_break="first"), 0)
+            got = demos["team_returns"][batch * 2 + world]
+            assert got == pytest.approx(want["team_return"], abs=1e-6)
+
+
+def test_imitation_options_are_checked_before_any_work():
+    for bad, match in [
+        ({"expert": "oracle"}, r"expert must be one of \['rollout', 'sspg'\]"),
+        ({"episodes": 0}, "imitation: episodes must be an integer ≥ 1"),
+        ({"epoch": 3}, r"imitation: unknown options \['epoch'\]"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            METHODS["ppo_imitation"].train(SMALL, 100, seed=0, hyperparameters={"imitation": bad})

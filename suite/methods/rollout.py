@@ -29,7 +29,10 @@ not per episode against the random one.
 (``suite.gp.batched.BatchedPlan``): within a timestep each robot's 8 gains come from the
 timestep's pending block in O(|P|·k) a cell, and the block joins the factor in one batched product
 per timestep. The planner keeps its own copy of the episode's GP state and brings it up to date
-from ``env.paths`` at every call, so it also picks up an episode it did not start.
+from ``env.paths`` at every call, so it also picks up an episode it did not start, and it reads
+nothing else of the world than its config, positions, paths and timestep: it acts on an
+``InfoSamplingEnv`` and on a world of a ``WorldBatch`` alike (``suite.methods.imitation`` uses it
+as the expert inside a learner's VecEnv).
 """
 
 from __future__ import annotations
@@ -165,10 +168,15 @@ class Rollout(Method):
         end = last if self.horizon is None else min(last, t + self.horizon)
         decided: list[int] = []  # cells the robots before this one move to
         actions = {}
-        for i, agent in enumerate(env.agents):
-            position = env.positions[i]
-            moves = np.flatnonzero(env.on_grid(i))
-            targets = position + _MOVES[moves]
+        for i, agent in enumerate(env.possible_agents):
+            reach = env.positions[i] + _MOVES
+            moves = np.flatnonzero(
+                (reach[:, 0] >= 0)
+                & (reach[:, 0] < env.height)
+                & (reach[:, 1] >= 0)
+                & (reach[:, 1] < env.width)
+            )
+            targets = reach[moves]
             cells = targets[:, 0] * env.width + targets[:, 1]
             # immediate gains: the base move first, then by gain (ties by action index)
             plan, _, _ = self._plan(base, env, decided, 1)

@@ -57,6 +57,8 @@ class SB3Learner(Method):
     policy: ClassVar[str | type[BasePolicy]] = "MlpPolicy"
     hyperparameters: ClassVar[dict[str, Any]] = {}
     n_worlds: ClassVar[int] = 4
+    #: hyperparameters of the learner itself, not the algorithm's (``_warm_start`` takes them)
+    own_options: ClassVar[tuple[str, ...]] = ()
 
     def __init__(
         self,
@@ -212,7 +214,10 @@ class SB3Learner(Method):
     ) -> tuple[Any, dict[int, Any], dict[str, Any]]:
         """Build and train the algorithm; (model, {checkpoint: weights}, extra config.json
         entries). SB3 learners train ``budget`` in robot-steps."""
-        venv = VecMonitor(MeanFieldVecEnv(config, n_worlds=n_worlds, meanfield=meanfield))
+        params = dict(params)
+        own = {k: params.pop(k) for k in cls.own_options if k in params}
+        inner = MeanFieldVecEnv(config, n_worlds=n_worlds, meanfield=meanfield)
+        venv = VecMonitor(inner)
         venv.seed(seed)
         model = cls.algorithm(
             cls.policy,
@@ -227,13 +232,22 @@ class SB3Learner(Method):
             tensorboard_log is None
         ):  # SB3's default logger makes an SB3-<date> folder in the temp dir
             model.set_logger(Logger(folder=None, output_formats=[]))
+        extra = cls._warm_start(model, inner, own, seed)
         keep = KeepPolicy({c: budget.to_robot_steps(config, c) for c in checkpoints})
         model.learn(
             total_timesteps=budget.to_robot_steps(config),
             callback=CallbackList([*callbacks, keep]),
             progress_bar=progress_bar,
         )
-        return model, keep.kept, {}
+        return model, keep.kept, extra
+
+    @classmethod
+    def _warm_start(
+        cls, model: Any, venv: MeanFieldVecEnv, options: dict[str, Any], seed: int
+    ) -> dict[str, Any]:
+        """Work on the fresh model before RL (none here); returns extra ``config.json``
+        entries."""
+        return {}
 
     def at_checkpoint(self, point: int) -> SB3Learner:
         """This run's policy as it was at checkpoint ``point`` (one of ``train``'s

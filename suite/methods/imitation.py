@@ -1,0 +1,155 @@
+"""Imitation as a warm start: demonstrations of a planner, and behaviour cloning of a policy.
+
+``demonstrations`` plays whole team episodes in a learner's own ``MeanFieldVecEnv`` with an
+expert (``rollout``, or deterministic SSPG: ``rollout`` with ``width=1``) choosing every robot's
+move, and keeps what the learner would have seen: each robot's observation with its mean action,
+the expert's move, and the robot's discounted return from that step on. ``behaviour_clone`` then
+fits an SB3 actor-critic policy to them: the negative log-likelihood of the expert's moves, plus
+half the squared error of the value head against the returns, so that the RL that follows starts
+from the expert's behaviour with a critic that already values it (a fresh critic would turn the
+first advantages into noise and push the policy away from what it cloned).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch as th
+
+from suite.env.config import require_int
+from suite.methods.rollout import Rollout
+from suite.vecenv import MeanFieldVecEnv
+
+#: experts: name → options of ``rollout``
+EXPERTS = {"rollout": {}, "sspg": {"width": 1}}
+
+
+@dataclass(frozen=True)
+class Imitation:
+    """The warm start of an imitation learner (its ``imitation`` hyperparameter, a table).
+
+    :param expert: ``"rollout"`` or ``"sspg"`` (deterministic SSPG through the rollout planner).
+    :param episodes: team episodes of demonstrations (rounded up to whole batches of the VecEnv's
+        worlds).
+    :param epochs: passes of behaviour cloning over them.
+    :param batch_size: robot-steps per gradient step.
+    :param learning_rate: Adam's step size while cloning.
+    """
+
+    expert: str = "rollout"
+    episodes: int = 64
+    epochs: int = 50
+    batch_size: int = 256
+    learning_rate: float = 1e-3
+
+    def __post_init__(self) -> None:
+        if self.expert not in EXPERTS:
+            raise ValueError(
+                f"imitation: expert must be one of {sorted(EXPERTS)}, got {self.expert!r}"
+            )
+        require_int("imitation: episodes", self.episodes, 1)
+        require_int("imitation: epochs", self.epochs, 0)
+        require_int("imitation: batch_size", self.batch_size, 1)
+        if not (isinstance(self.learning_rate, (int, float)) and self.learning_rate > 0):
+            raise ValueError(
+                f"imitation: learning_rate must be a number > 0, got {self.learning_rate!r}"
+            )
+
+    @classmethod
+    def of(cls, value: dict[str, Any] | Imitation) -> Imitation:
+        if isinstance(value, Imitation):
+            return value
+        if not isinstance(value, dict):
+            raise ValueError(f"imitation must be a table of options, got {value!r}")
+        allowed = set(cls.__dataclass_fields__)
+        unknown = set(value) - allowed
+        if unknown:
+            raise ValueError(
+                f"imitation: unknown options {sorted(unknown)}; allowed: {sorted(allowed)}"
+            )
+        return cls(**value)
+
+
+def demonstrations(
+    venv: MeanFieldVecEnv, expert: str, episodes: int, gamma: float
+) -> dict[str, np.ndarray]:
+    """Expert team episodes in ``venv`` (reset here, and left after a finished batch of
+    episodes): ``obs`` (steps, d), ``actions`` (steps,), ``returns`` (steps,) discounted by
+    ``gamma``, robot by robot, and ``team_returns`` (one per world episode)."""
+    e, n = venv.n_worlds, venv.n_robots
+    experts = [Rollout(venv.config, **EXPERTS[expert]) for _ in range(e)]
+    budget = venv.config.budget_moves
+    obs_all: list[np.ndarray] = []
+    act_all: list[np.ndarray] = []
+    ret_all: list[np.ndarray] = []
+    teams: list[float] = []
+    for _ in range(-(-episodes // e)):  # whole batches: every world plays an episode
+        obs = np.asarray(venv.reset())
+        for m, world in zip(experts, venv.worlds):
+            m.reset(world, np.random.default_rng(0))  # type: ignore[arg-type]
+        step_obs: list[np.ndarray] = []
+        step_act: list[np.ndarray] = []
+        step_rew: list[np.ndarray] = []
+        for _ in range(budget):
+            actions = np.array(
+                [
+                    [m.act(world, {})[a] for a in world.possible_agents]
+                    for m, world in zip(experts, venv.worlds)
+                ],
+                dtype=np.int64,
+            ).reshape(-1)
+            step_obs.append(obs)
+            step_act.append(actions)
+            next_obs, rewards, _, infos = venv.step(actions)
+            obs = np.asarray(next_obs)
+            step_rew.append(rewards)
+        teams += [infos[w * n]["team_episode"]["team_return"] for w in range(e)]
+        rewards = np.array(step_rew, dtype=np.float64)  # (T, E·n)
+        returns = np.zeros_like(rewards)
+        running = np.zeros(e * n)
+        for t in range(budget - 1, -1, -1):
+            running = rewards[t] + gamma * running
+            returns[t] = running
+        obs_all.append(np.concatenate(step_obs))
+        act_all.append(np.concatenate(step_act))
+        ret_all.append(returns.reshape(-1))
+    return {
+        "obs": np.concatenate(obs_all).astype(np.float32),
+        "actions": np.concatenate(act_all),
+        "returns": np.concatenate(ret_all).astype(np.float32),
+        "team_returns": np.array(teams),
+    }
+
+
+def behaviour_clone(
+    policy: Any, demos: dict[str, np.ndarray], options: Imitation, seed: int
+) -> dict[str, float]:
+    """Fit an SB3 ``ActorCriticPolicy`` to ``demos``: Adam on −log π(expert move) + ½ (V − G)²;
+    returns the last epoch's mean losses and the share of the expert's moves the policy's most
+    likely move matches."""
+    rng = np.random.default_rng(seed)
+    obs = th.as_tensor(demos["obs"])
+    actions = th.as_tensor(demos["actions"])
+    returns = th.as_tensor(demos["returns"])
+    optimizer = th.optim.Adam(policy.parameters(), lr=options.learning_rate)
+    policy.set_training_mode(True)
+    nll = value = 0.0
+    for _ in range(options.epochs):
+        order = rng.permutation(len(actions))
+        losses = []
+        for start in range(0, len(order), options.batch_size):
+            idx = th.as_tensor(order[start : start + options.batch_size])
+            values, log_prob, _ = policy.evaluate_actions(obs[idx], actions[idx])
+            a, b = -log_prob.mean(), 0.5 * ((values.flatten() - returns[idx]) ** 2).mean()
+            optimizer.zero_grad()
+            (a + b).backward()
+            optimizer.step()
+            losses.append((a.item(), b.item()))
+        nll, value = (float(x) for x in np.mean(losses, axis=0))
+    policy.set_training_mode(False)
+    with th.no_grad():
+        dist = policy.get_distribution(obs)
+        agree = float((dist.distribution.probs.argmax(dim=1) == actions).float().mean())
+    return {"bc_nll": nll, "bc_value_loss": value, "bc_agreement": agree}

@@ -500,8 +500,25 @@ def _distribution(rows: pd.DataFrame) -> Drawn:
     axes[1].axhline(6.0, color=style_of("SSPG").color, ls=":", lw=1.2, label="paper: SSPG up to 6×")
     axes[1].set_xlabel("")
     axes[1].set_ylabel("max / min of robots' rewards in an episode")
-    axes[1].set_title("within-episode spread among robots", fontsize=10)
+    axes[1].set_title(
+        "within-episode spread among robots (∞: a robot earned nothing, not drawn)", fontsize=10
+    )
     axes[1].legend(fontsize=7)
+    # the episodes a log axis cannot show are counted above their box, so none vanishes unseen
+    unbounded = (~np.isfinite(ratios["max_over_min"])).groupby(ratios["label"]).agg(["sum", "size"])
+    for x, label in enumerate(order):
+        if label in unbounded.index and unbounded.loc[label, "sum"]:
+            k, n = unbounded.loc[label, "sum"], unbounded.loc[label, "size"]
+            axes[1].annotate(
+                f"∞ in {k} of {n}",
+                (x, 1.0),
+                xycoords=("data", "axes fraction"),
+                xytext=(0, -10),
+                textcoords="offset points",
+                ha="center",
+                fontsize=7,
+                color="0.25",
+            )
     for ax in axes:
         _wrap_ticks(ax, order)
     first = rows.iloc[0]

@@ -143,12 +143,13 @@ class BatchedInformationState:
 
 class PlanConditioner:
     """``BatchedConditioner``'s mathematics for a lookahead: E copies of one world, the current
-    timestep planned robot by robot.
+    timestep planned robot by robot, for K matrices at once (Σ and Λ for ``mi_gain``, Σ alone for
+    ``eq4``): K·E stacked worlds go through every product together.
 
-    It starts from the world's state S already folded into its matrix, M_S = M − M_·S M_SS⁻¹ M_S·
+    It starts from the world's state S already folded into each matrix, M_S = M − M_·S M_SS⁻¹ M_S·
     (``PlanStart``), so that the rows it keeps, V, cover only the cells placed by the plan: a
-    completion that adds k cells reads k rows, not |S| + k. V is stored cells first, (E, N, k), so
-    that a query gathers contiguous rows. On top of V it keeps a *pending* block P of the cells
+    completion that adds k cells reads k rows, not |S| + k. V is stored cells first, (K·E, N, k),
+    so that a query gathers contiguous rows. On top of V it keeps a *pending* block P of the cells
     placed so far in the timestep: their whitened rows V[:, P], the inverse of the Cholesky factor
     L_P of the conditional matrix C_PP = (M_S)_PP − V[:, P]ᵀ V[:, P], and which of them are fresh.
     A query at m cells u costs O(|P| · k · m) per world instead of the O(k · N) a full update
@@ -158,11 +159,11 @@ class PlanConditioner:
 
     A cell that earns nothing joins P as a unit row (zero cross terms), as in
     ``BatchedConditioner.push``. ``end_timestep`` folds P into V with ``push``, one batched
-    product for the whole block.
+    product for the whole block. Cells (E, ·) are the same for the K matrices; every answer is
+    (K·E, ·), matrix by matrix.
 
-    :param matrix: M_S (N × N), the world's matrix given its visits.
-    :param diag: its diagonal c_u(S) (0 on visited cells).
-    :param conditioned: the visited cells (N,).
+    :param matrices: the K matrices M_S (K, N, N), each given the world's visits.
+    :param diags: their diagonals c_u(S) (K, N) (0 on visited cells).
     :param n_worlds: E copies.
     :param capacity: columns to reserve (robot-steps the plan will place).
     :param describe: the prior's parameters, for error messages.
@@ -170,43 +171,49 @@ class PlanConditioner:
 
     def __init__(
         self,
-        matrix: np.ndarray,
-        diag: np.ndarray,
-        conditioned: np.ndarray,
+        matrices: np.ndarray,
+        diags: np.ndarray,
         n_worlds: int,
         capacity: int,
         describe: str,
     ) -> None:
-        self.matrix = matrix
+        self.matrices = matrices
+        self.n_matrices = len(matrices)
         self.n_worlds = n_worlds
-        self.n_cells = matrix.shape[0]
+        self.n_cells = matrices.shape[1]
         self.capacity = max(int(capacity), 1)
         self._describe = describe
-        self._worlds = np.arange(n_worlds)
-        self._vt = np.zeros((n_worlds, self.n_cells, self.capacity))
+        w = self.n_matrices * n_worlds
+        self._which = np.repeat(np.arange(self.n_matrices), n_worlds)  # matrix of each world
+        self._rows = np.arange(w)
+        self._vt = np.zeros((w, self.n_cells, self.capacity))
         self.k = 0
-        self.diag = np.broadcast_to(diag, (n_worlds, self.n_cells)).copy()
-        self.conditioned = np.broadcast_to(conditioned, (n_worlds, self.n_cells)).copy()
+        self.diag = np.repeat(diags, n_worlds, axis=0)  # (K·E, N)
         self.begin_timestep(0)
+
+    def _stack(self, a: np.ndarray) -> np.ndarray:
+        """(E, ...) → (K·E, ...): the same cells for every matrix."""
+        return a if self.n_matrices == 1 else np.concatenate([a] * self.n_matrices)
 
     def push(self, cells: np.ndarray, fresh: np.ndarray) -> np.ndarray:
         """``BatchedConditioner.push`` on the cells-first rows: condition world e on
         ``cells[e, i]`` where ``fresh[e, i]``; returns each one's c given S and the cells before
-        it (1.0 where not fresh). The rows of conditioned cells are left as they come out (never
-        read again: a conditioned cell is never fresh)."""
-        e, n = cells.shape
+        it (1.0 where not fresh), (K·E, n). The rows of conditioned cells are left as they come
+        out (never read again: a conditioned cell is never fresh)."""
+        cells, fresh = self._stack(cells), self._stack(fresh)
+        n = cells.shape[1]
         k = self.k
         if k + n > self.capacity:
             raise RuntimeError(f"batched conditioner capacity {self.capacity} exceeded")
-        worlds = self._worlds[:e, None]
-        g = self.matrix[cells]  # (E, n, N): rows M_S[c, :]
+        rows = self._rows[:, None]
+        g = self.matrices[self._which[:, None], cells]  # (W, n, N): rows M_S[c, :]
         if k:
-            g -= self._vt[worlds, cells, :k] @ self._vt[:, :, :k].transpose(0, 2, 1)
+            g -= self._vt[rows, cells, :k] @ self._vt[:, :, :k].transpose(0, 2, 1)
         all_fresh = bool(fresh.all())
         if not all_fresh:
             g *= fresh[:, :, None]
         idx = np.arange(n)
-        block = g[worlds[:, :, None], idx[None, :, None], cells[:, None, :]]  # (E, n, n)
+        block = g[rows[:, :, None], idx[None, :, None], cells[:, None, :]]  # (W, n, n)
         if not all_fresh:  # a cell that earns nothing is a unit row and column of the block
             block = np.where(fresh[:, :, None] & fresh[:, None, :], block, 0.0)
             block[:, idx, idx] = np.where(fresh, block[:, idx, idx], 1.0)
@@ -221,35 +228,36 @@ class PlanConditioner:
                 f"conditional variance is not positive in a lookahead: the prior is numerically "
                 f"singular ({self._describe}); increase nugget or reduce lengthscale"
             )
-        new = flush_tiny(np.linalg.inv(chol) @ g)  # (E, n, N)
+        new = flush_tiny(np.linalg.inv(chol) @ g)  # (W, n, N)
         self._vt[:, :, k : k + n] = new.transpose(0, 2, 1)
         self.k = k + n
         self.diag -= np.einsum("ejn,ejn->en", new, new)
-        ee, ii = np.nonzero(fresh)
-        self.conditioned[ee, cells[ee, ii]] = True
-        self.diag[ee, cells[ee, ii]] = 0.0
+        ww, ii = np.nonzero(fresh)
+        self.diag[ww, cells[ww, ii]] = 0.0
         return np.where(fresh, values, 1.0)
 
     def begin_timestep(self, n_robots: int) -> None:
         """Start planning a timestep of ``n_robots`` placements."""
-        e = self.n_worlds
+        w = len(self._rows)
         self.b = 0
-        self._pc = np.zeros((e, n_robots), dtype=np.intp)  # pending cells
-        self._pf = np.zeros((e, n_robots), dtype=bool)  # ... and whether each is fresh
-        self._linv = np.zeros((e, n_robots, n_robots))  # L_P⁻¹
-        self._vp = np.zeros((e, n_robots, self.capacity))  # V[:, P]ᵀ (0 for non-fresh)
+        self._pc = np.zeros((w, n_robots), dtype=np.intp)  # pending cells
+        self._pf = np.zeros((w, n_robots), dtype=bool)  # ... and whether each is fresh
+        self._linv = np.zeros((w, n_robots, n_robots))  # L_P⁻¹
+        self._vp = np.zeros((w, n_robots, self.capacity))  # V[:, P]ᵀ (0 for non-fresh)
 
     def query(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-        """c_u(S ∪ P) at ``cells`` (E, m) not conditioned on; also V[:, u] (E, k, m) and
-        L_P⁻¹ C_P,u (E, |P|, m) (None while P is empty), which ``add`` takes for the chosen cell."""
-        e, m = cells.shape
+        """c_u(S ∪ P) at ``cells`` (E, m) not conditioned on, (K·E, m); also V[:, u] (K·E, k, m)
+        and L_P⁻¹ C_P,u (K·E, |P|, m) (None while P is empty), which ``add`` takes for the chosen
+        cell."""
+        cells = self._stack(cells)
         k, b = self.k, self.b
-        worlds = self._worlds[:e, None]
-        vq = self._vt[worlds, cells, :k].transpose(0, 2, 1)  # (E, k, m)
-        var = self.diag[worlds, cells]
+        rows = self._rows[:, None]
+        vq = self._vt[rows, cells, :k].transpose(0, 2, 1)  # (W, k, m)
+        var = self.diag[rows, cells]
         if not b:
             return var, vq, None
-        cross = self.matrix[self._pc[:, :b, None], cells[:, None, :]]  # (E, b, m)
+        which = self._which[:, None, None]
+        cross = self.matrices[which, self._pc[:, :b, None], cells[:, None, :]]  # (W, b, m)
         cross = cross * self._pf[:, :b, None]
         if k:
             cross -= self._vp[:, :b, :k] @ vq
@@ -264,8 +272,9 @@ class PlanConditioner:
         vq: np.ndarray,
         x: np.ndarray | None,
     ) -> None:
-        """Place one more cell per world (E,): its ``var``, ``vq`` (E, k) and ``x`` (E, |P|) are
-        the chosen column of ``query``'s answer."""
+        """Place one more cell per world: ``cells`` and ``fresh`` (E,); ``var`` (K·E,), ``vq``
+        (K·E, k) and ``x`` (K·E, |P|) are the chosen column of ``query``'s answer."""
+        cells, fresh = self._stack(cells), self._stack(fresh)
         b, k = self.b, self.k
         s = np.sqrt(np.where(fresh, var, 1.0))
         if b:
@@ -280,8 +289,9 @@ class PlanConditioner:
 
     def end_timestep(self) -> None:
         """Fold the pending block into the committed rows (``push``)."""
+        e = self.n_worlds
         if self.b:
-            self.push(self._pc[:, : self.b], self._pf[:, : self.b])
+            self.push(self._pc[:e, : self.b], self._pf[:e, : self.b])
         self.b = 0
 
 
@@ -298,16 +308,19 @@ class PlanStart:
     def __init__(self, base: BatchedInformationState, world: int = 0) -> None:
         self.prior, self.reward = base.prior, base.reward
         self.visited = base.visited[world].copy()
-        self.parts: list[tuple[np.ndarray, np.ndarray, str] | None] = []
+        matrices, diags = [], []
         for cond in (base.covariance, base.precision):
             if cond is None:
-                self.parts.append(None)
                 continue
             v = cond._v[world, : cond.k]
             matrix = cond.matrix - v.T @ v
             matrix[self.visited] = 0.0
             matrix[:, self.visited] = 0.0
-            self.parts.append((matrix, cond.diag[world].copy(), cond._describe))
+            matrices.append(matrix)
+            diags.append(cond.diag[world])
+        self.matrices = np.stack(matrices)  # Σ given S, then Λ given S for mi_gain
+        self.diags = np.stack(diags)
+        self.describe = base.covariance._describe
 
 
 class BatchedPlan:
@@ -325,69 +338,58 @@ class BatchedPlan:
         self.prior = start.prior
         self.reward = start.reward
         self.n_worlds = n_worlds
-        plans = [
-            None
-            if part is None
-            else PlanConditioner(*part[:2], start.visited, n_worlds, capacity, part[2])
-            for part in start.parts
-        ]
-        assert plans[0] is not None  # the covariance is always there
-        self.covariance: PlanConditioner = plans[0]
-        self.precision: PlanConditioner | None = plans[1]
+        self.conditioner = PlanConditioner(
+            start.matrices, start.diags, n_worlds, capacity, start.describe
+        )
+        self._visited = np.broadcast_to(start.visited, (n_worlds, len(start.visited))).copy()
         self._query: tuple | None = None
-        self._taken = self.covariance.conditioned.copy()  # visited, or placed in this timestep
+        self._taken = self._visited.copy()  # visited, or placed in this timestep
 
     def begin_timestep(self, n_robots: int) -> None:
         """Start a timestep of ``n_robots`` placements (in index order)."""
-        self.covariance.begin_timestep(n_robots)
-        if self.precision is not None:
-            self.precision.begin_timestep(n_robots)
-        self._taken = self.covariance.conditioned.copy()
+        self.conditioner.begin_timestep(n_robots)
+        self._taken = self._visited.copy()
 
     def gains(self, cells: np.ndarray, on_grid: np.ndarray) -> np.ndarray:
         """The reward of each of ``cells`` (E, m) (0 where ``on_grid`` is False, visited, or
         taken earlier in this timestep)."""
+        e = self.n_worlds
         safe = np.where(on_grid, cells, 0)
-        e = self.covariance._worlds[: len(cells), None]
-        fresh = on_grid & ~self._taken[e, safe]
-        var, vq, x = self.covariance.query(safe)
-        if self.precision is not None:
-            lam, lq, lx = self.precision.query(safe)
+        fresh = on_grid & ~self._taken[np.arange(e)[:, None], safe]
+        var, vq, x = self.conditioner.query(safe)
+        if self.conditioner.n_matrices == 2:
+            ok = np.all((var > 0) | ~np.concatenate([fresh, fresh]))
+            product = var[:e] * var[e:]
         else:
-            lam, lq, lx = self.prior.precision_diag[safe], None, None
-        if not np.all((var > 0) | ~fresh) or not np.all((lam > 0) | ~fresh):
+            ok = np.all((var > 0) | ~fresh)
+            product = var * self.prior.precision_diag[safe]
+        if not ok:
             raise ConditioningError(
                 "conditional variance is not positive in a lookahead: the prior is numerically "
-                f"singular ({self.covariance._describe}); increase nugget or reduce lengthscale"
+                f"singular ({self.conditioner._describe}); increase nugget or reduce lengthscale"
             )
         gains = np.zeros(cells.shape)
-        gains[fresh] = 0.5 * np.log(var[fresh] * lam[fresh])
-        self._query = (safe, fresh, gains, (var, vq, x), (lam, lq, lx))
+        gains[fresh] = 0.5 * np.log(product[fresh])
+        self._query = (safe, fresh, gains, var, vq, x)
         return gains
 
     def place(self, index: np.ndarray) -> np.ndarray:
         """Place, in every world e, the cell ``index[e]`` of the last ``gains`` query; returns
         each world's reward."""
         assert self._query is not None, "place() needs a gains() query first"
-        safe, fresh, gains, sigma, lam = self._query
+        safe, fresh, gains, var, vq, x = self._query
         e = np.arange(self.n_worlds)
         cells, new = safe[e, index], fresh[e, index]
-        for cond, (var, vq, x) in ((self.covariance, sigma), (self.precision, lam)):
-            if cond is not None:
-                cond.add(
-                    cells,
-                    new,
-                    var[e, index],
-                    vq[e, :, index],
-                    None if x is None else x[e, :, index],
-                )
+        w = np.arange(len(var))
+        wi = np.tile(index, self.conditioner.n_matrices)
+        self.conditioner.add(
+            cells, new, var[w, wi], vq[w, :, wi], None if x is None else x[w, :, wi]
+        )
         self._taken[e, cells] |= new
         self._query = None
         return gains[e, index]
 
     def end_timestep(self) -> None:
         """Commit the timestep's placements."""
-        self.covariance.end_timestep()
-        if self.precision is not None:
-            self.precision.end_timestep()
-        self._taken = self.covariance.conditioned.copy()
+        self.conditioner.end_timestep()
+        self._visited = self._taken.copy()

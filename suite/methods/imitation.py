@@ -93,10 +93,11 @@ def demonstrations(
         step_act: list[np.ndarray] = []
         step_rew: list[np.ndarray] = []
         for _ in range(budget):
+            moves = [m.act(world, {}) for m, world in zip(experts, venv.worlds)]
             actions = np.array(
                 [
-                    [m.act(world, {})[a] for a in world.possible_agents]
-                    for m, world in zip(experts, venv.worlds)
+                    [move[a] for a in world.possible_agents]
+                    for move, world in zip(moves, venv.worlds)
                 ],
                 dtype=np.int64,
             ).reshape(-1)

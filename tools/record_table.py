@@ -90,10 +90,15 @@ def tables(results: Path) -> str:
                 f"{claim['claim']} (*{claim['statistic']}*) | {_num(claim['value'])}{interval} | "
                 f"{_num(claim['threshold'])} | {VERDICT_MARK.get(claim['verdict'], claim['verdict'])} |"
             )
-        cost_rows.append(
-            f"| {spec.figure} `{name}` | {_duration(meta['wall_seconds_this_run'])} "
-            f"({workers} worker{'s' if workers != 1 else ''}) | {meta['cells']:,} | {command} |"
-        )
+        plural = "s" if workers != 1 else ""
+        wall = f"{_duration(meta['wall_seconds_this_run'])} ({workers} worker{plural})"
+        if meta["cells_run_now"] < meta["cells"]:  # resumed: earlier runs stored the other cells
+            wall = (
+                f"{_duration(meta['cell_wall_seconds_total'] / workers)} of cell time per worker "
+                f"({workers} worker{plural}; made in several resumed runs, the last "
+                f"{_duration(meta['wall_seconds_this_run'])} for {meta['cells_run_now']:,} cells)"
+            )
+        cost_rows.append(f"| {spec.figure} `{name}` | {wall} | {meta['cells']:,} | {command} |")
     return "\n".join(
         [
             "| figure | the paper says | claim tested | the suite finds: value [95% interval] "

@@ -2,11 +2,15 @@
 
 import numpy as np
 import pytest
+from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
 from suite.env import EnvConfig, InfoSamplingEnv
 from suite.meanfield import MeanFieldConfig, mean_action
 from suite.vecenv import MeanFieldVecEnv
+
+#: a logger that writes nothing and makes no folder
+SILENT = Logger(folder=None, output_formats=[])
 
 CFG = EnvConfig(height=6, width=5, n_robots=3, budget=4)
 
@@ -111,6 +115,7 @@ def test_on_policy_learners_do_not_bootstrap_at_the_budget(algo):
     venv.seed(0)
     n_steps = 3 * CFG.budget  # three whole episodes per sub-env
     model = cls(policy, venv, n_steps=n_steps, batch_size=n_steps, n_epochs=1, seed=0, device="cpu")
+    model.set_logger(SILENT)  # SB3's default logger would leave an SB3-<date> temp folder
     model.learn(total_timesteps=n_steps * venv.num_envs)
     seen = np.stack(venv.seen[:n_steps])
     assert np.abs(seen).max() > 0.1  # the rewards are real, so a bootstrap term would show
@@ -131,6 +136,7 @@ def test_off_policy_learners_store_the_budget_end_as_done(algo):
     venv.seed(0)
     steps = 2 * CFG.budget
     model = cls("MlpPolicy", venv, learning_starts=10_000, seed=0, device="cpu")
+    model.set_logger(SILENT)
     model.learn(total_timesteps=steps * venv.num_envs)
     buffer = model.replay_buffer
     dones = buffer.dones[: buffer.pos if not buffer.full else None]

@@ -230,11 +230,11 @@ def block_bound(
     sigma = _schur(prior.covariance(), start_cells)
     lam = _schur(prior.precision(), start_cells)
     rows, cols = np.divmod(np.arange(config.n_cells), config.width)
+    describe = f"lengthscale={config.lengthscale}, nugget={config.nugget}"
     best = np.inf
     for oy, ox in offsets:
         label = ((rows + oy) // bh) * (config.width + bw) + (cols + ox) // bw
         blocks = [np.flatnonzero(free & (label == lab)) for lab in np.unique(label[free])]
-        describe = f"lengthscale={config.lengthscale}, nugget={config.nugget}"
         gains = _block_gains(sigma, lam, blocks, describe)
         dp = np.zeros(k_new + 1)  # dp[k]: the most the blocks so far give with k cells
         for cells, g in zip(blocks, gains):

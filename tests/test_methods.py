@@ -171,7 +171,7 @@ def test_rollout_completion_is_deterministic_sspg():
         for _ in range(cfg.budget_moves):
             plan.begin_timestep(cfg.n_robots)
             for j in range(cfg.n_robots):
-                total += greedy_step(plan, positions, j, (cfg.height, cfg.width), 1e-12)
+                total += greedy_step(plan, positions, j, cfg, 1e-12)
                 paths[j].append(tuple(positions[0, j]))
             plan.end_timestep()
         assert [list(map(list, p)) for p in paths] == want["paths"]

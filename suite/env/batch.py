@@ -231,18 +231,9 @@ class VectorisedWorlds(WorldBatch):
                 )
             std = np.sqrt(np.where(visited, 0.0, var)) / self._prior_std
         gains = None
-        if cfg.obs_mode == "gains":  # the rewards of InformationState.gains, from the diagonals
+        if cfg.obs_mode == "gains":
             cells, ok = move_targets(cfg, self._positions)
-            worlds = np.arange(self.n_worlds)[:, None, None]
-            fresh = ok & ~self._state.visited[worlds, cells]
-            var = self._state.covariance.diag[worlds, cells]
-            if self._state.precision is not None:
-                lam = self._state.precision.diag[worlds, cells]
-            else:
-                lam = self.prior.precision_diag[cells]
-            values = np.zeros(cells.shape)
-            values[fresh] = 0.5 * np.log(var[fresh] * lam[fresh])
-            gains = move_gain_features(values, fresh, self._gain_scale)
+            gains = move_gain_features(self._state.gains(cells, ok), ok, self._gain_scale)
         return observations(cfg, self._positions, self._timestep, std, visited, gains)
 
     @property

@@ -15,6 +15,32 @@ from suite.gp.conditioning import ConditioningError, flush_tiny
 from suite.gp.prior import GridPrior
 
 
+def factor_block(
+    block: np.ndarray, fresh: np.ndarray, where: str, describe: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """Cholesky factors of a stack of conditional blocks (W, n, n) and their squared diagonals,
+    the variance of each cell given the cells before it. A cell that earns nothing (not
+    ``fresh``) becomes a unit row and column, so every world factorises the same shape; a
+    non-positive variance raises ``ConditioningError`` naming ``where`` and the prior's
+    parameters (``describe``)."""
+    idx = np.arange(block.shape[1])
+    if not fresh.all():
+        block = np.where(fresh[:, :, None] & fresh[:, None, :], block, 0.0)
+        block[:, idx, idx] = np.where(fresh, block[:, idx, idx], 1.0)
+    try:
+        chol = np.linalg.cholesky(block)
+        values = chol[:, idx, idx] ** 2
+        ok = bool(np.all(values > 0))
+    except np.linalg.LinAlgError:
+        ok = False
+    if not ok:
+        raise ConditioningError(
+            f"conditional variance is not positive in {where}: the prior is numerically "
+            f"singular ({describe}); increase nugget or reduce lengthscale"
+        )
+    return chol, values
+
+
 class BatchedConditioner:
     """c_u(S_e) for every cell u of every world e, with S_e growing by one block per call.
 
@@ -57,21 +83,7 @@ class BatchedConditioner:
                 vb *= fresh[:, :, None]
             g -= vb @ self._v[:, :k, :]  # (E, n, N)
         block = g[rows_e, self._columns[None, :n, None], cells[:, None, :]]  # (E, n, n)
-        idx = np.arange(n)
-        if not fresh.all():
-            block = np.where(fresh[:, :, None] & fresh[:, None, :], block, 0.0)
-            block[:, idx, idx] = np.where(fresh, block[:, idx, idx], 1.0)
-        try:
-            chol = np.linalg.cholesky(block)
-            values = chol[:, idx, idx] ** 2
-            ok = bool(np.all(values > 0))
-        except np.linalg.LinAlgError:
-            ok = False
-        if not ok:
-            raise ConditioningError(
-                f"conditional variance is not positive in a batched step: the prior is numerically "
-                f"singular ({self._describe}); increase nugget or reduce lengthscale"
-            )
+        chol, values = factor_block(block, fresh, "a batched step", self._describe)
         new = flush_tiny(np.linalg.inv(chol) @ g)  # (E, n, N) = L⁻¹ G (contiguous: BLAS)
         new *= ~self.conditioned[:, None, :]  # rows of conditioned cells stay [L, 0]
         # the block's own rows are exactly the factor used for this step's values
@@ -135,6 +147,22 @@ class BatchedInformationState:
         else:
             lam = self.prior.precision_diag[safe]
         return np.where(fresh, 0.5 * np.log(var * lam), 0.0)
+
+    def gains(self, cells: np.ndarray, on_grid: np.ndarray) -> np.ndarray:
+        """The reward each of ``cells`` (E, ...) would earn if visited next, given each world's
+        visits (0 where ``on_grid`` is False or the cell is visited): ``InformationState.gains``
+        from the tracked diagonals."""
+        worlds = np.arange(self.n_worlds).reshape((-1,) + (1,) * (cells.ndim - 1))
+        safe = np.where(on_grid, cells, 0)
+        fresh = on_grid & ~self.visited[worlds, safe]
+        var = self.covariance.diag[worlds, safe]
+        if self.precision is not None:
+            lam = self.precision.diag[worlds, safe]
+        else:
+            lam = self.prior.precision_diag[safe]
+        out = np.zeros(cells.shape)
+        out[fresh] = 0.5 * np.log(var[fresh] * lam[fresh])
+        return out
 
     def posterior_variance(self) -> np.ndarray:
         """(E, N) posterior variances (0 on visited cells)."""
@@ -214,20 +242,7 @@ class PlanConditioner:
             g *= fresh[:, :, None]
         idx = np.arange(n)
         block = g[rows[:, :, None], idx[None, :, None], cells[:, None, :]]  # (W, n, n)
-        if not all_fresh:  # a cell that earns nothing is a unit row and column of the block
-            block = np.where(fresh[:, :, None] & fresh[:, None, :], block, 0.0)
-            block[:, idx, idx] = np.where(fresh, block[:, idx, idx], 1.0)
-        try:
-            chol = np.linalg.cholesky(block)
-            values = chol[:, idx, idx] ** 2
-            ok = bool(np.all(values > 0))
-        except np.linalg.LinAlgError:
-            ok = False
-        if not ok:
-            raise ConditioningError(
-                f"conditional variance is not positive in a lookahead: the prior is numerically "
-                f"singular ({self._describe}); increase nugget or reduce lengthscale"
-            )
+        chol, values = factor_block(block, fresh, "a lookahead", self._describe)
         new = flush_tiny(np.linalg.inv(chol) @ g)  # (W, n, N)
         self._vt[:, :, k : k + n] = new.transpose(0, 2, 1)
         self.k = k + n

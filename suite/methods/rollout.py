@@ -43,36 +43,29 @@ from suite.env import EnvConfig, InfoSamplingEnv
 from suite.env.batch import can_vectorise
 from suite.env.config import MOVES, require_int
 from suite.env.env import prior_of
+from suite.env.rules import move_targets
 from suite.gp.batched import BatchedInformationState, BatchedPlan, PlanStart
 from suite.methods.base import Method, register
-
-_MOVES = np.array(MOVES, dtype=np.int64)
 
 
 def greedy_step(
     plan: BatchedPlan,
     positions: np.ndarray,
     robot: int,
-    shape: tuple[int, int],
+    config: EnvConfig,
     tie_tol: float,
 ) -> np.ndarray:
     """Deterministic SSPG's move for ``robot`` in each of E planned worlds: the on-grid move of
     largest gain, the lowest action index among gains within ``tie_tol`` of it. Moves the robot
     in ``positions`` (E, n, 2) and places it on ``plan``; returns each world's reward."""
-    height, width = shape
-    target = positions[:, robot, None, :] + _MOVES[None]  # (E, 8, 2)
-    ok = (
-        (target[..., 0] >= 0)
-        & (target[..., 0] < height)
-        & (target[..., 1] >= 0)
-        & (target[..., 1] < width)
-    )
-    gains = plan.gains(target[..., 0] * width + target[..., 1], ok)
+    cells, ok = move_targets(config, positions[:, robot])  # (E, 8)
+    gains = plan.gains(cells, ok)
     masked = np.where(ok, gains, -np.inf)
     best = masked.max(axis=1, keepdims=True)
     choice = np.argmax(masked >= best - tie_tol, axis=1)  # the first of the ties
     rewards = plan.place(choice)
-    positions[:, robot] = target[np.arange(len(choice)), choice]
+    chosen = cells[np.arange(len(choice)), choice]
+    positions[:, robot] = np.stack(np.divmod(chosen, config.width), axis=-1)
     return rewards
 
 
@@ -146,9 +139,9 @@ class Rollout(Method):
     # ----------------------------------------------------------------------------- acting
     def _plan(
         self, base: PlanStart, env: InfoSamplingEnv, decided: list[int], n_worlds: int
-    ) -> tuple[BatchedPlan, np.ndarray, np.ndarray]:
+    ) -> tuple[BatchedPlan, np.ndarray]:
         """E copies of the state at the timestep's start with robots ``0..len(decided)−1`` moved
-        to the cells ``decided``; their positions (E, n, 2) and the rewards so far (E,)."""
+        to the cells ``decided``, and their positions (E, n, 2)."""
         n, last = env.n_robots, env.budget
         end = last if self.horizon is None else min(last, env.timestep + self.horizon)
         plan = BatchedPlan(base, n_worlds, n * (end - env.timestep))
@@ -159,27 +152,21 @@ class Rollout(Method):
             plan.gains(cells, np.ones((n_worlds, 1), dtype=bool))
             plan.place(np.zeros(n_worlds, dtype=np.intp))
             positions[:, j] = divmod(cell, env.width)
-        return plan, positions, np.zeros(n_worlds)
+        return plan, positions
 
     def act(self, env: InfoSamplingEnv, observations: dict[str, np.ndarray]) -> dict[str, int]:
         base = PlanStart(self._sync(env))
-        n, shape = env.n_robots, (env.height, env.width)
+        n = env.n_robots
         t, last = env.timestep, env.budget
         end = last if self.horizon is None else min(last, t + self.horizon)
         decided: list[int] = []  # cells the robots before this one move to
         actions = {}
         for i, agent in enumerate(env.possible_agents):
-            reach = env.positions[i] + _MOVES
-            moves = np.flatnonzero(
-                (reach[:, 0] >= 0)
-                & (reach[:, 0] < env.height)
-                & (reach[:, 1] >= 0)
-                & (reach[:, 1] < env.width)
-            )
-            targets = reach[moves]
-            cells = targets[:, 0] * env.width + targets[:, 1]
+            reach, on_grid = move_targets(env.config, env.positions[i])
+            moves = np.flatnonzero(on_grid)
+            cells = reach[moves]
             # immediate gains: the base move first, then by gain (ties by action index)
-            plan, _, _ = self._plan(base, env, decided, 1)
+            plan, _ = self._plan(base, env, decided, 1)
             gains = plan.gains(cells[None], np.ones((1, len(cells)), dtype=bool))[0]
             best = gains.max()
             base_move = int(np.argmax(gains >= best - self.tie_tol))
@@ -191,18 +178,18 @@ class Rollout(Method):
             if len(order) == 1:
                 choice = base_move
             else:
-                plan, positions, score = self._plan(base, env, decided, len(order))
-                cand = np.array(order)
-                plan.gains(cells[cand][:, None], np.ones((len(cand), 1), dtype=bool))
-                score += plan.place(np.zeros(len(cand), dtype=np.intp))
-                positions[:, i] = targets[cand]
+                plan, positions = self._plan(base, env, decided, len(order))
+                cand = cells[np.array(order)]
+                plan.gains(cand[:, None], np.ones((len(cand), 1), dtype=bool))
+                score = plan.place(np.zeros(len(cand), dtype=np.intp))
+                positions[:, i] = np.stack(np.divmod(cand, env.width), axis=-1)
                 for j in range(i + 1, n):
-                    score += greedy_step(plan, positions, j, shape, self.tie_tol)
+                    score += greedy_step(plan, positions, j, env.config, self.tie_tol)
                 for _ in range(t + 1, end):
                     plan.end_timestep()
                     plan.begin_timestep(n)
                     for j in range(n):
-                        score += greedy_step(plan, positions, j, shape, self.tie_tol)
+                        score += greedy_step(plan, positions, j, env.config, self.tie_tol)
                 k = int(np.argmax(score))
                 choice = order[k] if score[k] > score[0] + self.improve_tol else base_move
             decided.append(int(cells[choice]))

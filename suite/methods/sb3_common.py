@@ -24,7 +24,7 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.vec_env import VecMonitor
 
 from suite.env import EnvConfig, InfoSamplingEnv
-from suite.env.config import require_int
+from suite.env.config import PATCH_MODES, require_int
 from suite.io import atomic_path, write_json_atomic
 from suite.meanfield import (
     MeanFieldConfig,
@@ -309,15 +309,14 @@ def check_world(trained: dict[str, Any] | None, config: EnvConfig, path: Path) -
     if not trained:
         return
     was = EnvConfig.from_dict(trained)
-    patches = ("local", "gains")
     if was.obs_mode != config.obs_mode or (
-        config.obs_mode in patches and was.patch_radius != config.patch_radius
+        config.obs_mode in PATCH_MODES and was.patch_radius != config.patch_radius
     ):
         raise ValueError(
             f"model: {str(path)!r} was trained with obs_mode={was.obs_mode!r}"
-            f"{f', patch_radius={was.patch_radius}' if was.obs_mode in patches else ''}; this "
+            f"{f', patch_radius={was.patch_radius}' if was.obs_mode in PATCH_MODES else ''}; this "
             f"world has obs_mode={config.obs_mode!r}"
-            f"{f', patch_radius={config.patch_radius}' if config.obs_mode in patches else ''}"
+            f"{f', patch_radius={config.patch_radius}' if config.obs_mode in PATCH_MODES else ''}"
         )
     if config.obs_mode == "global" and (was.height, was.width) != (config.height, config.width):
         raise ValueError(

@@ -29,6 +29,9 @@ DISPLAY = {
     "dqn": "DQN",
     "qrdqn": "QR-DQN",
     "recurrent_ppo": "RecurrentPPO",
+    "rollout": "Rollout",
+    "ppo_imitation": "PPO+imitation",
+    "ppo_residual": "PPO-residual",
 }
 #: what each learner input is called wherever a learner's number is shown
 INPUTS = {

@@ -70,6 +70,8 @@ LEARNERS = {
     "DQN": ("#00745A", "#4CC3A2", "^"),  # bluish green, dark and light
     "QR-DQN": ("#A8447F", "#E3A6C8", "v"),  # reddish purple, dark and light
     "RecurrentPPO": ("#5F4B00", "#C9B800", "P"),  # olive: dark yellow and yellow
+    "PPO+imitation": ("#7F2D00", "#F2B45C", "d"),  # PPO's family, darker and paler
+    "PPO-residual": ("#4A1A00", "#FFD08A", "p"),  # PPO's family, darkest and palest
 }
 #: the input variants of a learner: (shade, line style, fill)
 VARIANTS: dict[str, tuple[int, str | tuple[float, tuple[float, ...]], str]] = {
@@ -82,6 +84,7 @@ HEURISTICS = {
     "SSPG": Style("#000000", "D", "-."),
     "RW": Style("#8C8C8C", "X", (0, (1, 1.5))),
     "Lawnmower": Style("#CC79A7", "*", (0, (5, 1.5, 1, 1.5, 1, 1.5))),
+    "Rollout": Style("#000000", "H", "-"),  # SSPG's colour (its base policy), solid
 }
 #: labels nobody named above get one of these, by a stable hash of the label
 FALLBACK = tuple(

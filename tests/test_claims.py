@@ -226,17 +226,20 @@ def test_convergence_confirms_an_early_plateau_and_refutes_a_late_one():
 
 
 # ---------------------------------------------------------------------------------- Fig. 5
-def _team_rows(objective, seeds=5, robots=(3, 5, 7)):
+PAPER_METHODS = (
+    ("rw", "paper"),
+    ("sspg", "paper"),
+    ("mf_lstm_dqn", "paper"),
+    ("mf_lstm_dqn", "local"),
+)
+
+
+def _team_rows(objective, seeds=5, robots=(3, 5, 7), methods=PAPER_METHODS):
     """objective(method, mode, scenario, n, seed) → one team per (…, episode)."""
     rows = []
     for scenario in ("pct", "moves"):
         for n in robots:
-            for method, mode in (
-                ("rw", "paper"),
-                ("sspg", "paper"),
-                ("mf_lstm_dqn", "paper"),
-                ("mf_lstm_dqn", "local"),
-            ):
+            for method, mode in methods:
                 for seed in range(seeds):
                     for episode in range(2):
                         value = objective(method, mode, scenario, n) + RNG.normal(0, 1.0)
@@ -290,6 +293,37 @@ def test_comparison_both_ways():
 
     even = check_claim("comparison", _team_rows(tied, seeds=3))
     assert "inconclusive" in _verdicts(even, "outperforms SSPG (")
+    assert not [r for r in good + bad + even if r["claim"].startswith("[beyond the paper]")]
+
+
+def test_comparison_tests_the_methods_beyond_the_paper_against_sspg_both_ways():
+    methods = PAPER_METHODS + (("rollout", "paper"), ("ppo_residual", "gains"))
+
+    def objective(rollout, residual):
+        return lambda method, mode, scenario, n: {
+            "rw": 50.0,
+            "sspg": 100.0,
+            "mf_lstm_dqn": 80.0,
+            "rollout": rollout,
+            "ppo_residual": residual,
+        }[method]
+
+    ahead = check_claim("comparison", _team_rows(objective(112.0, 95.0), methods=methods))
+    _check_records(ahead)
+    beyond = [r for r in ahead if r["claim"].startswith("[beyond the paper] ")]
+    # every robot count, 3 included (the paper's claim starts above three), both scenarios
+    assert len(_verdicts(beyond, "Rollout outperforms SSPG (")) == 6
+    assert set(_verdicts(beyond, "Rollout outperforms SSPG (")) == {"confirmed"}
+    assert _verdicts(beyond, "Rollout outperforms SSPG in every setting") == ["confirmed"]
+    label = "PPO-residual (with patches and one-step gains) outperforms SSPG"
+    assert set(_verdicts(beyond, label + " (")) == {"refuted"}
+    assert _verdicts(beyond, label + " in every setting") == ["refuted"]
+    r = next(r for r in beyond if r["claim"].startswith("[beyond the paper] Rollout"))
+    assert r["detail"]["ratio"] == pytest.approx(1.12, abs=0.02)
+    assert r["detail"]["input"] is None  # a planner reads no input
+    flipped = check_claim("comparison", _team_rows(objective(90.0, 108.0), methods=methods))
+    assert _verdicts(flipped, "Rollout outperforms SSPG in every setting") == ["refuted"]
+    assert _verdicts(flipped, label + " in every setting") == ["confirmed"]
 
 
 # ---------------------------------------------------------------------------------- Fig. 6

@@ -17,6 +17,12 @@ LEARNERS = sorted(name for name, cls in METHODS.items() if cls.learns)
 TINY = EnvConfig(height=5, width=5, n_robots=2, budget=3, starts="fixed")  # 6 robot-steps/episode
 
 
+def tiny(name):
+    """TINY, with the first input the learner trains on where it takes only some."""
+    modes = METHODS[name].obs_modes
+    return TINY if modes is None else TINY.replace(obs_mode=modes[0])
+
+
 def test_budget_converts_between_robot_steps_and_episodes():
     assert Budget.of(40).to_robot_steps(TINY) == 40
     assert Budget.of(40).to_episodes(TINY) == 7  # ⌈40 / 6⌉
@@ -34,7 +40,7 @@ def test_budget_converts_between_robot_steps_and_episodes():
 @pytest.mark.parametrize("name", LEARNERS)
 def test_every_learner_takes_either_budget_and_reports_each_team_episode(name):
     log = EpisodeLog()
-    learner = METHODS[name].train(TINY, Budget(episodes=20), seed=0, callback=log)
+    learner = METHODS[name].train(tiny(name), Budget(episodes=20), seed=0, callback=log)
     episodes = log.episodes
     # learners train whole rollouts: at least the budget, every team episode recorded once
     assert len(episodes) >= 20
@@ -46,7 +52,7 @@ def test_every_learner_takes_either_budget_and_reports_each_team_episode(name):
     steps = [r["robot_steps"] for r in episodes]
     assert steps == sorted(steps) and steps[-1] <= learner.info["timesteps"]
     # the same learner with a robot-step budget
-    other = METHODS[name].train(TINY, 60, seed=0)
+    other = METHODS[name].train(tiny(name), 60, seed=0)
     assert other.info["budget"] == {"robot_steps": 60} and other.info["timesteps"] >= 60
 
 
@@ -54,7 +60,7 @@ def test_every_learner_takes_either_budget_and_reports_each_team_episode(name):
 def test_every_learner_logs_the_team_return_under_one_tensorboard_tag(name, tmp_path):
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-    METHODS[name].train(TINY, Budget(episodes=200), seed=0, out_dir=tmp_path)
+    METHODS[name].train(tiny(name), Budget(episodes=200), seed=0, out_dir=tmp_path)
     events = list((tmp_path / "tensorboard").rglob("events.out.tfevents.*"))
     assert events, "no TensorBoard event file"
     tags = set()
@@ -71,7 +77,7 @@ def test_every_learner_logs_the_team_return_under_one_tensorboard_tag(name, tmp_
 @pytest.mark.parametrize("name", LEARNERS)
 def test_checkpoints_keep_the_policy_of_that_point(name):
     # 1,800 robot-steps: past every learner's first update (DQN's learning_starts is 500)
-    learner = METHODS[name].train(TINY, Budget(episodes=300), seed=0, checkpoints=[8])
+    learner = METHODS[name].train(tiny(name), Budget(episodes=300), seed=0, checkpoints=[8])
     early = learner.at_checkpoint(8)
     weights = [p.detach().numpy().copy() for p in _net(learner).parameters()]
     early_weights = [p.detach().numpy() for p in _net(early).parameters()]
@@ -83,7 +89,7 @@ def test_checkpoints_keep_the_policy_of_that_point(name):
     with pytest.raises(ValueError, match="no policy kept|no network kept"):
         learner.at_checkpoint(9)
     with pytest.raises(ValueError, match="checkpoints must lie in"):
-        METHODS[name].train(TINY, Budget(episodes=4), seed=0, checkpoints=[5])
+        METHODS[name].train(tiny(name), Budget(episodes=4), seed=0, checkpoints=[5])
 
 
 def _net(learner):
@@ -128,7 +134,7 @@ def test_mf_lstm_dqn_hyperparameters_live_in_one_dataclass():
 @pytest.mark.parametrize("name", ["ppo", "mf_lstm_dqn"])
 def test_config_json_records_provenance(name, tmp_path, monkeypatch):
     monkeypatch.setattr(sys, "argv", ["suite.train", "--method", name])
-    METHODS[name].train(TINY, Budget(episodes=4), seed=0, out_dir=tmp_path)
+    METHODS[name].train(tiny(name), Budget(episodes=4), seed=0, out_dir=tmp_path)
     info = json.loads((tmp_path / "config.json").read_text())
     prov = info["provenance"]
     assert prov["command"] == ["suite.train", "--method", name]
@@ -163,7 +169,7 @@ def test_mf_lstm_dqn_reset_starts_a_new_run_of_checkpoints_and_best_episode():
 
 @pytest.mark.parametrize("name", ["ppo", "mf_lstm_dqn"])
 def test_a_checkpoint_acts_as_the_learner_it_came_from(name):
-    learner = METHODS[name].train(TINY, Budget(episodes=40), seed=0, checkpoints=[8])
+    learner = METHODS[name].train(tiny(name), Budget(episodes=40), seed=0, checkpoints=[8])
     learner.deterministic = False
     assert learner.at_checkpoint(8).deterministic is False
 
@@ -173,6 +179,6 @@ def test_the_phase_timer_splits_every_learners_time_into_collection_and_updates(
     from suite.methods.callbacks import PhaseTimer
 
     timer = PhaseTimer()
-    METHODS[name].train(TINY, Budget(episodes=300), seed=0, callback=timer)
+    METHODS[name].train(tiny(name), Budget(episodes=300), seed=0, callback=timer)
     assert timer.collect_seconds > 0 and timer.update_seconds > 0
     assert timer.collect_seconds + timer.update_seconds == pytest.approx(timer.learn_seconds)

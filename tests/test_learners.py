@@ -37,7 +37,16 @@ LEARNING = {
         "sspg",
         0.85,
     ),
+    # untrained (greedy on the gains, blind to teammates' moves) it gave 8.70, 8.59, 8.97 against
+    # SSPG's 9.66 (0.89–0.93×); 8,000 robot-steps gave 9.82, 9.57, 9.61 (seeds 0–2)
+    "ppo_residual": (LEARN_WORLD.replace(obs_mode="gains", starts="random"), 8000, "sspg", 0.95),
 }
+
+
+def world_for(name: str, config: EnvConfig) -> EnvConfig:
+    """``config``, with the first input the learner trains on where it takes only some."""
+    modes = METHODS[name].obs_modes
+    return config if modes is None else config.replace(obs_mode=modes[0])
 
 
 def _objective(rows: pd.DataFrame) -> float:
@@ -50,25 +59,28 @@ def test_every_learner_has_a_learning_test():
 
 @pytest.mark.parametrize("name", LEARNERS)
 def test_save_load_round_trip_and_other_team_sizes(name, tmp_path):
-    learner = METHODS[name].train(SMALL, 400, seed=0, out_dir=tmp_path)
+    small = world_for(name, SMALL)
+    learner = METHODS[name].train(small, 400, seed=0, out_dir=tmp_path)
     assert (tmp_path / "model.zip").is_file()
     info = json.loads((tmp_path / "config.json").read_text())
     assert info["method"] == name and info["world"]["n_robots"] == 2
-    loaded = METHODS[name].load(tmp_path / "model.zip", SMALL)
-    a = evaluate(SMALL, learner, episodes=2, seed=0)
-    b = evaluate(SMALL, loaded, episodes=2, seed=0)
+    loaded = METHODS[name].load(tmp_path / "model.zip", small)
+    a = evaluate(small, learner, episodes=2, seed=0)
+    b = evaluate(small, loaded, episodes=2, seed=0)
     assert a["path"].tolist() == b["path"].tolist()
     # the mean-action feature has a fixed size: a model trained with 2 robots acts for 4
-    four = SMALL.replace(n_robots=4, starts="random")
+    four = small.replace(n_robots=4, starts="random")
     rows = evaluate(four, METHODS[name].load(tmp_path / "model.zip", four), episodes=2, seed=1)
     assert len(rows) == 2 * 4 and np.isfinite(rows["objective"]).all()
-    with pytest.raises(ValueError, match="was trained with obs_mode='paper'"):
-        METHODS[name].load(tmp_path / "model.zip", SMALL.replace(obs_mode="local"))
+    other = "local" if small.obs_mode != "local" else "paper"
+    with pytest.raises(ValueError, match=f"was trained with obs_mode='{small.obs_mode}'"):
+        METHODS[name].load(tmp_path / "model.zip", small.replace(obs_mode=other))
 
 
 @pytest.mark.parametrize("name", LEARNERS)
 def test_determinism_same_seed_identical_rows(name):
-    rows = [evaluate(SMALL, METHODS[name].train(SMALL, 600, seed=3), 3, seed=5) for _ in range(2)]
+    small = world_for(name, SMALL)
+    rows = [evaluate(small, METHODS[name].train(small, 600, seed=3), 3, seed=5) for _ in range(2)]
     cols = [c for c in rows[0].columns if c != "episode_seconds"]
     assert rows[0][cols].equals(rows[1][cols])
 
@@ -235,11 +247,105 @@ def test_imitation_demonstrations_hold_the_experts_episodes_and_returns():
             assert got == pytest.approx(want["team_return"], abs=1e-6)
 
 
+def test_ppo_residual_starts_greedy_on_the_gains_and_trains_on_gains_only():
+    from suite.env.config import MOVES
+    from suite.env.rules import observation_dim
+
+    world = LEARN_WORLD.replace(obs_mode="gains", starts="random")
+    learner = METHODS["ppo_residual"].train(world, 64, seed=0, checkpoints=[1])
+    untrained = learner.at_checkpoint(1).model.policy
+    env = InfoSamplingEnv(world)
+    obs, _ = env.reset(seed=4)
+    start = observation_dim(world) - len(MOVES)
+    policy = METHODS["ppo_residual"](world, model=learner.at_checkpoint(1).model)
+    policy.reset(env, np.random.default_rng(0))
+    moved = 0
+    while env.agents:
+        gains = np.stack([obs[a][start : start + len(MOVES)] for a in env.possible_agents])
+        actions = policy.act(env, obs)
+        best = gains.max(axis=1, keepdims=True)
+        for i, a in enumerate(env.possible_agents):  # its move is one of largest gain
+            assert gains[i, actions[a]] >= best[i, 0] - 1e-3, (gains[i], actions[a])
+        moved += 1
+        obs, *_ = env.step(actions)
+    assert moved == world.budget_moves
+    head = untrained.action_net.weight.detach()
+    np.testing.assert_allclose(head[:, -len(MOVES) :].numpy(), 30.0 * np.eye(8), atol=0.05)
+    with pytest.raises(
+        ValueError, match=r"trains on obs_mode in \['gains'\], got obs_mode='local'"
+    ):
+        METHODS["ppo_residual"].train(world.replace(obs_mode="local"), 64, seed=0)
+    with pytest.raises(ValueError, match="gain_scale must be a number > 0, got 0"):
+        METHODS["ppo_residual"].train(world, 64, seed=0, hyperparameters={"gain_scale": 0})
+
+
+def test_dagger_plays_the_policys_moves_and_labels_them_with_the_experts():
+    from suite.methods import make
+    from suite.methods.imitation import relabelled
+    from suite.vecenv import MeanFieldVecEnv
+
+    class Cycle:  # a policy that plays move (t + robot) mod 8: nothing like the expert
+        t = 0
+
+        def predict(self, obs, deterministic=True):
+            moves = (self.t + np.arange(len(obs))) % 8
+            self.t += 1
+            return moves, None
+
+    cfg = EnvConfig(height=6, width=5, n_robots=3, budget=5, starts="random", obs_mode="local")
+    venv = MeanFieldVecEnv(cfg, n_worlds=2)
+    venv.seed(5)
+    data = relabelled(venv, Cycle(), "sspg", episodes=2, gamma=1.0)
+    t_max, n = cfg.budget_moves, cfg.n_robots
+    labels = data["actions"].reshape(t_max, 2, n)
+    cells = data["obs"].reshape(t_max, 2, n, -1)[0, :, :, :2]
+    scale = np.array([cfg.height - 1, cfg.width - 1])
+    disagree = 0
+    for world in range(2):
+        starts = [tuple(int(x) for x in np.rint(c * scale)) for c in cells[world]]
+        env = InfoSamplingEnv(cfg.replace(starts=starts))
+        env.reset(seed=0)
+        expert = make("rollout", env.config, width=1)
+        expert.reset(env, np.random.default_rng(0))
+        for t in range(t_max):
+            # the label is the expert's move in the state the policy's moves led to
+            want = expert.act(env, {})
+            assert [want[a] for a in env.possible_agents] == labels[t, world].tolist()
+            played = (t + np.arange(world * n, (world + 1) * n)) % 8
+            disagree += int((played != labels[t, world]).sum())
+            env.step(dict(zip(env.possible_agents, played.tolist())))
+        assert data["team_returns"][world] == pytest.approx(env.returns.sum(), abs=1e-6)
+    assert disagree > 0  # the episodes are the policy's, not the expert's
+
+
+def test_dagger_rounds_add_the_policys_own_states():
+    learner = METHODS["ppo_imitation"].train(
+        SMALL,
+        64,
+        seed=0,
+        hyperparameters={
+            "imitation": {
+                "expert": "sspg",
+                "episodes": 4,
+                "epochs": 2,
+                "dagger_rounds": 2,
+                "dagger_episodes": 4,
+            }
+        },
+    )
+    info = learner.info["imitation"]
+    per_episode = SMALL.budget_moves * SMALL.n_robots
+    assert info["dagger_rounds"] == 2 and len(info["team_return_by_round"]) == 2
+    assert info["episodes"] == 12 and info["robot_steps"] == 12 * per_episode
+
+
 def test_imitation_options_are_checked_before_any_work():
     for bad, match in [
         ({"expert": "oracle"}, r"expert must be one of \['rollout', 'sspg'\]"),
         ({"episodes": 0}, "imitation: episodes must be an integer ≥ 1"),
         ({"epoch": 3}, r"imitation: unknown options \['epoch'\]"),
+        ({"dagger_rounds": -1}, "imitation: dagger_rounds must be an integer ≥ 0"),
+        ({"dagger_episodes": 0}, "imitation: dagger_episodes must be an integer ≥ 1"),
     ]:
         with pytest.raises(ValueError, match=match):
             METHODS["ppo_imitation"].train(SMALL, 100, seed=0, hyperparameters={"imitation": bad})

@@ -13,6 +13,7 @@ import pytest
 
 from suite.study import available_studies, expand, load_spec, run_study
 from suite.study.__main__ import main as study_main
+from suite.study.spec import cell_key
 
 TINY = """
 kind = "evaluate"
@@ -216,6 +217,28 @@ def test_inputs_are_swept_for_learners_and_heuristics_run_once(tmp_path):
     assert "hyperparameters" not in next(c for c in cells if c["method"] == "rw")
 
 
+def test_a_learner_with_its_own_inputs_gets_cells_at_those_only(tmp_path):
+    own = LEARNING.replace(
+        'methods = ["rw", "mf_lstm_dqn"]', 'methods = ["rw", "mf_lstm_dqn", "ppo"]'
+    ).replace("train_episodes = 20", 'train_episodes = 20\ninputs = { ppo = ["gains"] }')
+    (tmp_path / "own.toml").write_text(own)
+    cells = expand(load_spec("own", tmp_path), quick=True)
+    by = {
+        m: sorted(c["world"]["obs_mode"] for c in cells if c["method"] == m)
+        for m in ("rw", "mf_lstm_dqn", "ppo")
+    }
+    assert by == {
+        "rw": ["paper", "paper"],  # heuristics at the first swept input only
+        "mf_lstm_dqn": ["local", "local", "paper", "paper"],  # the sweep, not ppo's input
+        "ppo": ["gains", "gains"],
+    }
+    # the other cells are those of the spec without ppo: their keys do not move
+    (tmp_path / "plain").mkdir()
+    (tmp_path / "plain" / "own.toml").write_text(LEARNING)
+    plain = {cell_key(c) for c in expand(load_spec("own", tmp_path / "plain"), quick=True)}
+    assert plain == {cell_key(c) for c in cells if c["method"] != "ppo"}
+
+
 def test_a_hyperparameter_change_reruns_that_learners_cells_only(tmp_path):
     folder = tmp_path / "studies"
     folder.mkdir()
@@ -246,6 +269,22 @@ def test_spec_errors_for_checks_hyperparameters_and_inputs(tmp_path):
             r"unknown keys \['quik'\]",
         ),
         (TINY.replace("height = 6", "heigth = 6"), r"\[world\]"),
+        (
+            TINY.replace("episodes = 2", 'episodes = 2\ninputs = { sspg = ["gains"] }', 1),
+            r"inputs: 'sspg' must be a learner among the methods",
+        ),
+        (
+            LEARNING.replace(
+                "train_episodes = 20", "train_episodes = 20\ninputs = { mf_lstm_dqn = [] }"
+            ),
+            r"inputs.mf_lstm_dqn must be a non-empty list of distinct inputs",
+        ),
+        (
+            LEARNING.replace(
+                "train_episodes = 20", 'train_episodes = 20\ninputs = { mf_lstm_dqn = ["gain"] }'
+            ),
+            r"inputs.mf_lstm_dqn must be a non-empty list",
+        ),
     ]:
         (tmp_path / "bad.toml").write_text(text)
         with pytest.raises(ValueError, match=message):

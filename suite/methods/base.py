@@ -30,6 +30,8 @@ class Method(ABC):
     learns: ClassVar[bool] = False
     #: keeps a stored solution (the best training episode) that can be replayed
     stores_solution: ClassVar[bool] = False
+    #: the inputs (``obs_mode``) a learner can train on; None: any
+    obs_modes: ClassVar[tuple[str, ...] | None] = None
 
     def __init__(self, config: EnvConfig, **kwargs: Any) -> None:
         if kwargs:

@@ -8,10 +8,17 @@ fits an SB3 actor-critic policy to them: the negative log-likelihood of the expe
 half the squared error of the value head against the returns, so that the RL that follows starts
 from the expert's behaviour with a critic that already values it (a fresh critic would turn the
 first advantages into noise and push the policy away from what it cloned).
+
+With ``dagger_rounds`` > 0 the warm start goes on as DAgger (Ross, Gordon and Bagnell, 2011): the
+cloned policy plays ``dagger_episodes`` team episodes itself (its most likely move), the expert
+labels every robot-step of them with the move it would make there, and the policy is cloned again
+on all the data so far. The states a cloned policy reaches are not the expert's, so plain cloning
+never sees its own mistakes; DAgger trains on them.
 """
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -36,6 +43,8 @@ class Imitation:
     :param epochs: passes of behaviour cloning over them.
     :param batch_size: robot-steps per gradient step.
     :param learning_rate: Adam's step size while cloning.
+    :param dagger_rounds: rounds of DAgger after the first cloning (0: behaviour cloning only).
+    :param dagger_episodes: team episodes the policy plays, and the expert labels, each round.
     """
 
     expert: str = "rollout"
@@ -43,6 +52,8 @@ class Imitation:
     epochs: int = 50
     batch_size: int = 256
     learning_rate: float = 1e-3
+    dagger_rounds: int = 0
+    dagger_episodes: int = 32
 
     def __post_init__(self) -> None:
         if self.expert not in EXPERTS:
@@ -52,6 +63,8 @@ class Imitation:
         require_int("imitation: episodes", self.episodes, 1)
         require_int("imitation: epochs", self.epochs, 0)
         require_int("imitation: batch_size", self.batch_size, 1)
+        require_int("imitation: dagger_rounds", self.dagger_rounds, 0)
+        require_int("imitation: dagger_episodes", self.dagger_episodes, 1)
         if not (isinstance(self.learning_rate, (int, float)) and self.learning_rate > 0):
             raise ValueError(
                 f"imitation: learning_rate must be a number > 0, got {self.learning_rate!r}"
@@ -78,6 +91,23 @@ def demonstrations(
     """Expert team episodes in ``venv`` (reset here, and left after a finished batch of
     episodes): ``obs`` (steps, d), ``actions`` (steps,), ``returns`` (steps,) discounted by
     ``gamma``, robot by robot, and ``team_returns`` (one per world episode)."""
+    return _play(venv, expert, episodes, gamma, policy=None)
+
+
+def relabelled(
+    venv: MeanFieldVecEnv, policy: Any, expert: str, episodes: int, gamma: float
+) -> dict[str, np.ndarray]:
+    """DAgger's data: team episodes that ``policy`` plays (its most likely move), each robot-step
+    labelled with the move ``expert`` would make in that state; ``returns`` and
+    ``team_returns`` are the policy's own, as in ``demonstrations``."""
+    return _play(venv, expert, episodes, gamma, policy=policy)
+
+
+def _play(
+    venv: MeanFieldVecEnv, expert: str, episodes: int, gamma: float, policy: Any | None
+) -> dict[str, np.ndarray]:
+    """Whole batches of team episodes in ``venv``; the expert labels every robot-step, and the
+    moves played are the expert's (``policy`` None) or the policy's."""
     e, n = venv.n_worlds, venv.n_robots
     experts = [Rollout(venv.config, **EXPERTS[expert]) for _ in range(e)]
     budget = venv.config.budget_moves
@@ -94,16 +124,22 @@ def demonstrations(
         step_rew: list[np.ndarray] = []
         for _ in range(budget):
             moves = [m.act(world, {}) for m, world in zip(experts, venv.worlds)]
-            actions = np.array(
+            labels = np.array(
                 [
                     [move[a] for a in world.possible_agents]
                     for move, world in zip(moves, venv.worlds)
                 ],
                 dtype=np.int64,
             ).reshape(-1)
+            if policy is None:
+                played = labels
+            else:
+                with th.no_grad():
+                    played, _ = policy.predict(obs, deterministic=True)
+                played = np.asarray(played, dtype=np.int64)
             step_obs.append(obs)
-            step_act.append(actions)
-            next_obs, rewards, _, infos = venv.step(actions)
+            step_act.append(labels)
+            next_obs, rewards, _, infos = venv.step(played)
             obs = np.asarray(next_obs)
             step_rew.append(rewards)
         teams += [infos[w * n]["team_episode"]["team_return"] for w in range(e)]
@@ -121,6 +157,39 @@ def demonstrations(
         "actions": np.concatenate(act_all),
         "returns": np.concatenate(ret_all).astype(np.float32),
         "team_returns": np.array(teams),
+    }
+
+
+def warm_start(
+    policy: Any, venv: MeanFieldVecEnv, options: Imitation, gamma: float, seed: int
+) -> dict[str, Any]:
+    """The whole warm start: demonstrations, cloning, then ``options.dagger_rounds`` rounds of
+    DAgger; returns what it did for ``config.json`` (the cloning statistics are the last
+    round's; ``team_return_by_round`` is the policy's own mean team return in each DAgger
+    round, before that round's cloning)."""
+    start = time.perf_counter()
+    demos = demonstrations(venv, options.expert, options.episodes, gamma)
+    expert_mean = float(demos["team_returns"].mean())
+    seconds = time.perf_counter() - start
+    stats = behaviour_clone(policy, demos, options, seed)
+    by_round = []
+    for r in range(options.dagger_rounds):
+        t0 = time.perf_counter()
+        new = relabelled(venv, policy, options.expert, options.dagger_episodes, gamma)
+        seconds += time.perf_counter() - t0
+        by_round.append(float(new["team_returns"].mean()))
+        demos = {k: np.concatenate([demos[k], new[k]]) for k in demos}
+        stats = behaviour_clone(policy, demos, options, seed + 1 + r)
+    return {
+        "expert": options.expert,
+        "episodes": int(len(demos["team_returns"])),
+        "robot_steps": int(len(demos["actions"])),
+        "expert_team_return_mean": expert_mean,
+        "dagger_rounds": options.dagger_rounds,
+        "team_return_by_round": by_round,
+        "demonstration_seconds": seconds,
+        "cloning_seconds": time.perf_counter() - start - seconds,
+        **stats,
     }
 
 

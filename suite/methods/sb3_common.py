@@ -155,6 +155,11 @@ class SB3Learner(Method):
         """
         budget = Budget.of(budget)
         require_int("seed", seed, 0)
+        if cls.obs_modes is not None and config.obs_mode not in cls.obs_modes:
+            raise ValueError(
+                f"method {cls.name!r} trains on obs_mode in {list(cls.obs_modes)}, got "
+                f"obs_mode={config.obs_mode!r}"
+            )
         kept = tuple(sorted({int(c) for c in checkpoints}))
         for c in kept:
             if not 1 <= c <= budget.value:
@@ -214,7 +219,7 @@ class SB3Learner(Method):
     ) -> tuple[Any, dict[int, Any], dict[str, Any]]:
         """Build and train the algorithm; (model, {checkpoint: weights}, extra config.json
         entries). SB3 learners train ``budget`` in robot-steps."""
-        params = dict(params)
+        params = cls._algorithm_kwargs(config, dict(params))
         own = {k: params.pop(k) for k in cls.own_options if k in params}
         inner = MeanFieldVecEnv(config, n_worlds=n_worlds, meanfield=meanfield)
         venv = VecMonitor(inner)
@@ -240,6 +245,12 @@ class SB3Learner(Method):
             progress_bar=progress_bar,
         )
         return model, keep.kept, extra
+
+    @classmethod
+    def _algorithm_kwargs(cls, config: EnvConfig, params: dict[str, Any]) -> dict[str, Any]:
+        """The algorithm's keyword arguments from the resolved hyperparameters (a hook for what
+        depends on the world, such as where in the observation a policy finds a feature)."""
+        return params
 
     @classmethod
     def _warm_start(

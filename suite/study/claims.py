@@ -329,69 +329,95 @@ def _per_seed(teams: pd.DataFrame) -> pd.Series:
     return teams.groupby("seed")["objective"].mean()
 
 
+#: methods beyond the paper whose "outperforms SSPG" the comparison tests (each record says so)
+BEYOND = ("rollout", "ppo_residual", "ppo_imitation")
+#: how a record of a claim beyond the paper begins
+BEYOND_PREFIX = "[beyond the paper] "
+
+
+def _outperforms(
+    teams: pd.DataFrame, method: str, mode: str | None, baseline: str, more_than: int
+) -> list[dict[str, Any]]:
+    """ "METHOD outperforms BASELINE" in each setting (scenario × robots > ``more_than``): the
+    difference of the seed means with its Welch interval and the probability of improvement;
+    then whether it holds in every setting. A method beyond the paper's says so in its text."""
+    label = label_of(method, mode)
+    prefix = BEYOND_PREFIX if method in BEYOND else ""
+    name = label_of(method)
+    out: list[dict[str, Any]] = []
+    settings = []
+    for (scenario, n), group in teams.groupby(["scenario", "n_robots"]):
+        ours = group[group["method"] == method]
+        if mode is not None:
+            ours = ours[ours["obs_mode"] == mode]
+        mine, base = _per_seed(ours), _per_seed(group[group["method"] == baseline])
+        if n <= more_than or mine.empty or base.empty:
+            continue
+        d, lo, hi = diff_ci(mine.to_numpy(), base.to_numpy())
+        p, plo, phi = probability_of_improvement(mine.to_numpy(), base.to_numpy())
+        verdict = verdict_of(lo, hi, 0.0)
+        settings.append(verdict)
+        out.append(
+            record(
+                f"{prefix}{label} outperforms {label_of(baseline)} ({scenario}, {n} robots)",
+                f"mean team objective over seeds, {name} − {label_of(baseline)} (nats)",
+                d,
+                0.0,
+                verdict,
+                input=mode,
+                scenario=scenario,
+                n_robots=int(n),
+                method=float(mine.mean()),
+                baseline=float(base.mean()),
+                ratio=float(mine.mean() / base.mean()),
+                seeds=[len(mine), len(base)],
+                ci_low=lo,
+                ci_high=hi,
+                interval="95% Welch t-interval over seeds",
+                probability_of_improvement=p,
+                poi_low=plo,
+                poi_high=phi,
+                poi_interval="95% percentile bootstrap over seeds (undercovers at few seeds)",
+            )
+        )
+    if settings:
+        wins = sum(v == "confirmed" for v in settings)
+        verdict = (
+            "confirmed"
+            if wins == len(settings)
+            else "refuted"
+            if "refuted" in settings
+            else "inconclusive"
+        )
+        where = "for more than three robots, " if more_than == 3 else ""
+        out.append(
+            record(
+                f"{prefix}{label} outperforms {label_of(baseline)} {where}in every setting",
+                f"settings (scenario × robots > {more_than}) where the difference's interval lies "
+                "above 0",
+                wins,
+                len(settings),
+                verdict,
+                input=mode,
+                refuted_settings=settings.count("refuted"),
+                inconclusive_settings=settings.count("inconclusive"),
+            )
+        )
+    return out
+
+
 def _comparison(rows: pd.DataFrame) -> list[dict[str, Any]]:
     teams = team_table(rows)
     out: list[dict[str, Any]] = []
     for mode in _learner_modes(rows):
-        label = label_of("mf_lstm_dqn", mode)
         for baseline in ("rw", "sspg"):
-            settings = []
-            for (scenario, n), group in teams.groupby(["scenario", "n_robots"]):
-                mf = _per_seed(
-                    group[(group["method"] == "mf_lstm_dqn") & (group["obs_mode"] == mode)]
-                )
-                base = _per_seed(group[group["method"] == baseline])
-                if n <= 3 or mf.empty or base.empty:
-                    continue
-                d, lo, hi = diff_ci(mf.to_numpy(), base.to_numpy())
-                p, plo, phi = probability_of_improvement(mf.to_numpy(), base.to_numpy())
-                verdict = verdict_of(lo, hi, 0.0)
-                settings.append(verdict)
-                out.append(
-                    record(
-                        f"{label} outperforms {label_of(baseline)} ({scenario}, {n} robots)",
-                        f"mean team objective over seeds, MF-LSTM-DQN − {label_of(baseline)} (nats)",
-                        d,
-                        0.0,
-                        verdict,
-                        input=mode,
-                        scenario=scenario,
-                        n_robots=int(n),
-                        mf=float(mf.mean()),
-                        baseline=float(base.mean()),
-                        seeds=[len(mf), len(base)],
-                        ci_low=lo,
-                        ci_high=hi,
-                        interval="95% Welch t-interval over seeds",
-                        probability_of_improvement=p,
-                        poi_low=plo,
-                        poi_high=phi,
-                        poi_interval="95% percentile bootstrap over seeds (undercovers at few seeds)",
-                    )
-                )
-            if settings:
-                wins = sum(v == "confirmed" for v in settings)
-                verdict = (
-                    "confirmed"
-                    if wins == len(settings)
-                    else "refuted"
-                    if "refuted" in settings
-                    else "inconclusive"
-                )
-                out.append(
-                    record(
-                        f"{label} outperforms {label_of(baseline)} for more than three robots, "
-                        "in every setting",
-                        "settings (scenario × robots > 3) where the difference's interval lies "
-                        "above 0",
-                        wins,
-                        len(settings),
-                        verdict,
-                        input=mode,
-                        refuted_settings=settings.count("refuted"),
-                        inconclusive_settings=settings.count("inconclusive"),
-                    )
-                )
+            out += _outperforms(teams, "mf_lstm_dqn", mode, baseline, more_than=3)
+    # our extensions against the paper's strongest baseline, at every robot count
+    for method in BEYOND:
+        present = teams[teams["method"] == method]
+        for mode in input_modes(present) if learns(method) else [None]:
+            if not present.empty:
+                out += _outperforms(teams, method, mode, "sspg", more_than=0)
     # "a larger number of robots leads to a larger reward for all algorithms", per scenario
     for scenario, group in teams.groupby("scenario"):
         for lab in label_order(group["label"]):

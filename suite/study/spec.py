@@ -7,7 +7,8 @@ changed copy of a shipped one), then among the specs shipped with the package (`
 A spec names its ``kind`` (how a cell runs), its ``check`` (which claim test of
 ``suite.study.claims`` its rows get), a base ``[world]`` (EnvConfig fields), two scales, ``[paper]``
 and ``[quick]``, each a table of sweep axes (``obs_mode`` a list: the paper's input and ours side
-by side), and ``[hyperparameters.METHOD]`` tables of keyword arguments for a learner. A cell is one run: a full EnvConfig, a
+by side; ``inputs``, a table of learner → list, gives a learner its own inputs instead), and
+``[hyperparameters.METHOD]`` tables of keyword arguments for a learner. A cell is one run: a full EnvConfig, a
 method, its full resolved hyperparameters (learners), a seed and what to do; its key is a hash of
 all of it, so a finished cell is recognised whatever else changes in the sweep, and changing one
 hyperparameter reruns that learner's cells only.
@@ -59,6 +60,7 @@ SCALE_KEYS = {
     "budget_pct",
     "budget",
     "obs_mode",
+    "inputs",
     "train_episodes",
     "train_timesteps",
     "stages",
@@ -200,6 +202,7 @@ def load_spec(name: str, directory: Path | None = None) -> StudySpec:
                 raise ValueError(
                     f"{path.name}: [{scale}] obs_mode must be a list of {OBS_MODES}, got {mode!r}"
                 )
+        _check_inputs(f"{path.name}: [{scale}]", table)
         for key in COUNT_KEYS:
             if key in table:
                 _require_count(f"{path.name}: [{scale}] {key}", table[key])
@@ -262,6 +265,33 @@ def load_spec(name: str, directory: Path | None = None) -> StudySpec:
     )
 
 
+def _check_inputs(where: str, table: dict[str, Any]) -> None:
+    """``inputs``: a table of learner (one of the scale's methods) → a non-empty list of
+    ``OBS_MODES``."""
+    inputs = table.get("inputs", {})
+    if not isinstance(inputs, dict):
+        raise ValueError(
+            f"{where} inputs must be a table of learner → list of inputs, got {inputs!r}"
+        )
+    methods = table.get("methods", [])
+    for method, modes in inputs.items():
+        if method not in methods or not METHODS[method].learns:
+            learners = [m for m in methods if METHODS[m].learns]
+            raise ValueError(
+                f"{where} inputs: {method!r} must be a learner among the methods, one of {learners}"
+            )
+        if (
+            not isinstance(modes, list)
+            or not modes
+            or any(m not in OBS_MODES for m in modes)
+            or len(set(modes)) != len(modes)
+        ):
+            raise ValueError(
+                f"{where} inputs.{method} must be a non-empty list of distinct inputs from "
+                f"{OBS_MODES}, got {modes!r}"
+            )
+
+
 def _require_count(name: str, value: Any, each: bool = False) -> None:
     if isinstance(value, bool) or not isinstance(value, int) or value < 1:
         what = "a list of integers ≥ 1" if each else "an integer ≥ 1"
@@ -295,14 +325,18 @@ def _settings(spec: StudySpec, scale: dict[str, Any]) -> list[dict[str, Any]]:
 def expand(spec: StudySpec, quick: bool, seeds: int | None = None) -> list[dict[str, Any]]:
     """The cells of a study at one scale (``seeds`` overrides the spec's seed count).
 
-    Learners get one cell per ``obs_mode`` of the sweep (the paper's input and ours side by side);
-    heuristics, which read no observation, one cell at the first ``obs_mode``.
+    Learners get one cell per ``obs_mode`` of the sweep (the paper's input and ours side by side),
+    or per input of their own ``inputs`` entry; heuristics, which read no observation, one cell at
+    the first ``obs_mode``.
     """
     scale = spec.scale(quick)
     n_seeds = seeds if seeds is not None else scale.get("seeds", 1)
     require_int("seeds", n_seeds, 1)
     robots = _as_list(scale.get("robots", [spec.world.get("n_robots", EnvConfig().n_robots)]))
     modes = _as_list(scale.get("obs_mode", [spec.world.get("obs_mode", EnvConfig().obs_mode)]))
+    inputs = {m: list(v) for m, v in scale.get("inputs", {}).items()}
+    swept = list(modes)  # every learner's inputs, but those with their own
+    modes = swept + [m for own in inputs.values() for m in own if m not in swept]
     cells = []
     for n in robots:
         for setting in _settings(spec, scale):
@@ -315,12 +349,20 @@ def expand(spec: StudySpec, quick: bool, seeds: int | None = None) -> list[dict[
                     raise ValueError(f"{spec.path.name}: {err}") from None
             for seed in range(int(n_seeds)):
                 for config in worlds:
-                    cells += _cells_of(spec, scale, config, seed, first=config is worlds[0])
+                    cells += _cells_of(
+                        spec, scale, config, seed, config is worlds[0], inputs, swept
+                    )
     return cells
 
 
 def _cells_of(
-    spec: StudySpec, scale: dict[str, Any], config: EnvConfig, seed: int, first: bool
+    spec: StudySpec,
+    scale: dict[str, Any],
+    config: EnvConfig,
+    seed: int,
+    first: bool,
+    inputs: dict[str, list[str]] | None = None,
+    swept: list[str] | None = None,
 ) -> list[dict[str, Any]]:
     base = {"study": spec.name, "kind": spec.kind, "world": config.to_dict(), "seed": seed}
     if spec.kind in ("scaling", "convergence"):  # one MF-LSTM-DQN run per cell
@@ -339,6 +381,10 @@ def _cells_of(
         learns = METHODS[method].learns
         if not learns and not first:
             continue  # a heuristic reads no observation: one cell, whatever the input
+        if learns:
+            own = (inputs or {}).get(method, swept)
+            if own is not None and config.obs_mode not in own:
+                continue  # an input of another learner's own ``inputs``
         cell = base | {"method": method, "episodes": int(scale.get("episodes", 10))}
         cell["train"] = _training(scale, method) if learns else None
         if learns:

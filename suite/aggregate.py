@@ -39,9 +39,10 @@ INPUTS = {
     "local": "with uncertainty patches",
     "global": "with the global uncertainty map",
     "gains": "with patches and one-step gains",
+    "team_gains": "with patches and SSPG-sequential gains",
 }
 #: the order inputs are reported in: the paper's own first
-INPUT_ORDER = ("paper", "local", "global", "gains")
+INPUT_ORDER = ("paper", "local", "global", "gains", "team_gains")
 
 
 def learns(method: str) -> bool:

@@ -79,6 +79,7 @@ VARIANTS: dict[str, tuple[int, str | tuple[float, tuple[float, ...]], str]] = {
     INPUTS["local"]: (1, "--", "none"),
     INPUTS["global"]: (0, ":", "left"),
     INPUTS["gains"]: (1, (0, (3.0, 1.0, 1.0, 1.0)), "right"),
+    INPUTS["team_gains"]: (0, (0, (5.0, 1.5)), "bottom"),
 }
 HEURISTICS = {
     "SSPG": Style("#000000", "D", "-."),

@@ -213,8 +213,20 @@ def test_planner_gains_equal_step_rewards():
         EnvConfig(height=12, width=12, n_robots=6, budget=9, lengthscale=1.7, nugget=1e-7),
         EnvConfig(height=6, width=7, n_robots=3, budget=8, obs_mode="gains"),
         EnvConfig(height=5, width=5, n_robots=4, budget=6, obs_mode="gains", reward="eq4"),
+        EnvConfig(height=6, width=7, n_robots=4, budget=8, obs_mode="team_gains"),
+        EnvConfig(height=5, width=5, n_robots=3, budget=6, obs_mode="team_gains", reward="eq4"),
     ],
-    ids=["paper", "local-eq4", "global-ill-conditioned", "crowded", "12x12", "gains", "gains-eq4"],
+    ids=[
+        "paper",
+        "local-eq4",
+        "global-ill-conditioned",
+        "crowded",
+        "12x12",
+        "gains",
+        "gains-eq4",
+        "team-gains",
+        "team-gains-eq4",
+    ],
 )
 def test_vectorised_world_batch_equals_the_env_step_by_step(config):
     from suite.env import world_batch
@@ -281,3 +293,79 @@ def test_gains_input_is_each_moves_reward_by_direct_log_determinants(reward):
         obs, *_ = env.step(dict(zip(env.agents, rng.integers(0, 8, size=3).tolist())))
     assert seen_zero and seen_positive
     assert env.observation_space("robot_0").shape == (3 + 2 * 25 + 8,)
+
+
+@pytest.mark.parametrize("reward", ["mi_gain", "eq4", "diag"])
+def test_team_gains_input_is_each_moves_reward_after_sspgs_earlier_moves(reward):
+    """``obs_mode="team_gains"``: robot i's last 8 entries are the reward each move would earn
+    given the visited cells and the cells deterministic SSPG moves robots 0..i−1 to in this
+    timestep (all by direct log-determinants, SSPG's moves too), squashed by ½ (1 + tanh(g / s)),
+    0 off the grid; after the last move, the gains given the visited cells alone."""
+    from suite.env.env import gain_scale
+    from suite.gp import reference as ref
+
+    config = EnvConfig(
+        height=5, width=6, n_robots=3, budget=5, obs_mode="team_gains", reward=reward
+    )
+    env = InfoSamplingEnv(config)
+    obs, _ = env.reset(seed=3)
+    sigma, scale = env.prior_covariance(), gain_scale(env.prior)
+    rng = np.random.default_rng(1)
+    seen_loss = 0
+    while True:
+        taken = {r * config.width + c for r, c in env.visited_cells}
+        for i, agent in enumerate(env.possible_agents):
+            want = np.full(8, -np.inf)
+            for a, (dr, dc) in enumerate(MOVES):
+                r, c = env.positions[i] + (dr, dc)
+                if 0 <= r < config.height and 0 <= c < config.width:
+                    cell = r * config.width + c
+                    want[a] = ref.reward(sigma, taken, cell, reward, extended=True)
+            ok = np.isfinite(want)
+            expected = np.where(ok, 0.5 * (1 + np.tanh(np.where(ok, want, 0) / scale)), 0.0)
+            np.testing.assert_allclose(obs[agent][-8:], expected, atol=1e-6)
+            seen_loss += int((want[ok] < 0).sum())
+            if env.agents:  # SSPG's move for this robot joins the state the next one sees
+                best = np.flatnonzero(ok & (want >= want[ok].max() - 1e-9))[0]
+                r, c = env.positions[i] + MOVES[best]
+                taken.add(int(r * config.width + c))
+        if not env.agents:
+            break
+        obs, *_ = env.step(dict(zip(env.agents, rng.integers(0, 8, size=3).tolist())))
+    assert env.observation_space("robot_0").shape == (3 + 2 * 25 + 8,)
+
+
+@pytest.mark.parametrize("reward", ["mi_gain", "eq4"])
+def test_the_move_of_largest_team_gain_is_deterministic_sspgs(reward):
+    """Played by its largest feature, the ``team_gains`` input is deterministic SSPG (the base
+    policy of ``rollout``), move for move, on many random worlds."""
+    from suite.env.rules import greedy_choice
+    from suite.methods import make
+
+    rng = np.random.default_rng(7)
+    for case in range(12):
+        h, w, n = (int(x) for x in rng.integers(3, 8, size=3))
+        n = min(n, h * w - 1, 5)
+        config = EnvConfig(
+            height=h,
+            width=w,
+            n_robots=n,
+            budget=int(rng.integers(3, 9)),
+            reward=reward,
+            obs_mode="team_gains",
+        )
+        env, base = InfoSamplingEnv(config), InfoSamplingEnv(config.replace(obs_mode="paper"))
+        obs, _ = env.reset(seed=case)
+        base_obs, _ = base.reset(seed=case)
+        sspg = make("sspg", base.config, tie_break="first")
+        sspg.reset(base, np.random.default_rng(0))
+        while env.agents:
+            mine = {
+                a: int(greedy_choice(obs[a][-8:], env.on_grid(i)))
+                for i, a in enumerate(env.possible_agents)
+            }
+            want = sspg.act(base, base_obs)
+            assert mine == want, (case, env.timestep)
+            obs, *_ = env.step(mine)
+            base_obs, *_ = base.step(want)
+        assert env.returns.sum() == pytest.approx(base.returns.sum(), abs=1e-12)

@@ -37,9 +37,14 @@ LEARNING = {
         "sspg",
         0.85,
     ),
-    # untrained (greedy on the gains, blind to teammates' moves) it gave 8.70, 8.59, 8.97 against
-    # SSPG's 9.66 (0.89–0.93×); 8,000 robot-steps gave 9.82, 9.57, 9.61 (seeds 0–2)
-    "ppo_residual": (LEARN_WORLD.replace(obs_mode="gains", starts="random"), 8000, "sspg", 0.95),
+    # on team_gains, untrained (SSPG up to the float ties its MLP breaks) it gave 9.61, 9.92, 9.60
+    # against SSPG's 9.66; 8,000 robot-steps gave 10.14, 9.90, 9.86 (seeds 0–2): above SSPG
+    "ppo_residual": (
+        LEARN_WORLD.replace(obs_mode="team_gains", starts="random"),
+        8000,
+        "sspg",
+        1.0,
+    ),
 }
 
 
@@ -247,11 +252,12 @@ def test_imitation_demonstrations_hold_the_experts_episodes_and_returns():
             assert got == pytest.approx(want["team_return"], abs=1e-6)
 
 
-def test_ppo_residual_starts_greedy_on_the_gains_and_trains_on_gains_only():
+@pytest.mark.parametrize("obs_mode", ["team_gains", "gains"])
+def test_ppo_residual_starts_greedy_on_its_gains_and_trains_on_them_only(obs_mode):
     from suite.env.config import MOVES
     from suite.env.rules import observation_dim
 
-    world = LEARN_WORLD.replace(obs_mode="gains", starts="random")
+    world = LEARN_WORLD.replace(obs_mode=obs_mode, starts="random")
     learner = METHODS["ppo_residual"].train(world, 64, seed=0, checkpoints=[1])
     untrained = learner.at_checkpoint(1).model.policy
     env = InfoSamplingEnv(world)
@@ -270,9 +276,9 @@ def test_ppo_residual_starts_greedy_on_the_gains_and_trains_on_gains_only():
         obs, *_ = env.step(actions)
     assert moved == world.budget_moves
     head = untrained.action_net.weight.detach()
-    np.testing.assert_allclose(head[:, -len(MOVES) :].numpy(), 30.0 * np.eye(8), atol=0.05)
+    np.testing.assert_allclose(head[:, -len(MOVES) :].numpy(), 100.0 * np.eye(8), atol=0.05)
     with pytest.raises(
-        ValueError, match=r"trains on obs_mode in \['gains'\], got obs_mode='local'"
+        ValueError, match=r"trains on obs_mode in \['team_gains', 'gains'\], got obs_mode='local'"
     ):
         METHODS["ppo_residual"].train(world.replace(obs_mode="local"), 64, seed=0)
     with pytest.raises(ValueError, match="gain_scale must be a number > 0, got 0"):

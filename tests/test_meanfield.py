@@ -227,7 +227,7 @@ def test_vecnormalize_and_attribute_access():
         inner.step(np.full(6, -1))
 
 
-@pytest.mark.parametrize("obs_mode", ["paper", "local", "global", "gains"])
+@pytest.mark.parametrize("obs_mode", ["paper", "local", "global", "gains", "team_gains"])
 def test_the_vectorised_vecenv_steps_as_the_env_by_env_one(obs_mode):
     cfg = EnvConfig(height=6, width=5, n_robots=3, budget=4, obs_mode=obs_mode)
     meanfield = MeanFieldConfig(radius=2.0)

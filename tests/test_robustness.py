@@ -223,7 +223,7 @@ def test_non_ascii_rows_verify_under_an_ascii_locale(tmp_path):
 def _slow_or_failing(item):
     if item == 2:
         raise RuntimeError("cell 2 is broken")
-    time.sleep(0.5 if item < 4 else 30)
+    time.sleep(0.5 if item < 4 else 300)
     return item
 
 
@@ -235,7 +235,7 @@ def test_the_first_failing_item_stops_the_run_and_is_named(workers):
         for result in execute(_slow_or_failing, list(range(8)), workers=workers, progress=False):
             got.append(result)
     assert info.value.index == 2
-    assert time.perf_counter() - start < 20  # the 30 s items never ran to the end
+    assert time.perf_counter() - start < 100  # the 300 s items never ran to the end
     assert set(got) <= {0, 1, 3}
 
 

@@ -9,8 +9,9 @@ registered SSPG on the same 20 episodes (``suite.evaluate``, evaluation seed = t
 rows (one per episode) are appended to ``--out``, and a (variant, robots, seed) already there is
 skipped, so a stopped run resumes. ``--summary`` prints, per variant and robot count: the IQM of
 each method's team objective over all episodes with a 95% interval that resamples seeds (a trained
-policy is one run; its episodes are not independent), and the IQM of the per-episode ratio learner /
-SSPG with the same interval; the training seconds and the warm start's share.
+policy is one run; its episodes are not independent), the ratio of the two IQMs and the IQM of the
+per-episode ratio learner / SSPG with the same kind of interval, whether the two IQMs' intervals
+are apart, and the training seconds with the warm start's share.
 """
 
 from __future__ import annotations
@@ -34,6 +35,9 @@ VARIANTS = {
     "bc": ("ppo_imitation", "gains", 200_000, {}),
     "residual": ("ppo_residual", "gains", 200_000, {}),
     "residual_1m": ("ppo_residual", "gains", 1_000_000, {}),
+    "team_ppo": ("ppo", "team_gains", 200_000, {}),
+    "team_residual": ("ppo_residual", "team_gains", 200_000, {"gain_scale": 100.0}),
+    "team_residual_1m": ("ppo_residual", "team_gains", 1_000_000, {"gain_scale": 100.0}),
     "dagger": (
         "ppo_imitation",
         "gains",
@@ -100,6 +104,19 @@ def seed_bootstrap(table: pd.DataFrame, column: str, n_boot: int = 2000) -> tupl
     return iqm(table[column].to_numpy()), float(low), float(high)
 
 
+def iqm_ratio(table: pd.DataFrame, n_boot: int = 2000) -> tuple[float, float, float]:
+    """IQM of the learner's objective over SSPG's (the issue's criterion), with a 95% interval
+    that resamples whole seeds, the same seeds for both."""
+    groups = [g for _, g in table.groupby("seed")]
+    rng = np.random.default_rng(0)
+    boots = []
+    for _ in range(n_boot):
+        pick = pd.concat([groups[i] for i in rng.integers(0, len(groups), len(groups))])
+        boots.append(iqm(pick["learner"].to_numpy()) / iqm(pick["sspg"].to_numpy()))
+    low, high = np.quantile(boots, [0.025, 0.975])
+    return iqm(table["learner"].to_numpy()) / iqm(table["sspg"].to_numpy()), float(low), float(high)
+
+
 def summary(path: Path) -> pd.DataFrame:
     table = pd.read_csv(path)
     table["ratio"] = table["learner"] / table["sspg"]
@@ -111,6 +128,10 @@ def summary(path: Path) -> pd.DataFrame:
             if t[col].notna().all():
                 point, low, high = seed_bootstrap(t, col)
                 row[col] = f"{point:.3f} [{low:.3f}, {high:.3f}]"
+        point, low, high = iqm_ratio(t)
+        row["IQM / SSPG's IQM"] = f"{point:.3f} [{low:.3f}, {high:.3f}]"
+        learner, sspg = seed_bootstrap(t, "learner"), seed_bootstrap(t, "sspg")
+        row["intervals apart"] = learner[1] > sspg[2] or learner[2] < sspg[1]
         per_seed = t.groupby("seed").first()
         row["train s"] = round(float(per_seed["train_seconds"].mean()), 1)
         row["warm start s"] = round(float(per_seed["warm_start_seconds"].mean()), 1)

@@ -103,15 +103,17 @@ def run(quick: bool = False, out_dir: str | Path = "results/bench") -> pd.DataFr
     rows = []
     for name in sorted(n for n, cls in METHODS.items() if cls.learns):
         cls = METHODS[name]
+        world = config if cls.obs_modes is None else config.replace(obs_mode=cls.obs_modes[0])
         timer = PhaseTimer()
         start = time.perf_counter()
-        learner = cls.train(config, timesteps, seed=0, callback=timer)  # type: ignore[attr-defined]
+        learner = cls.train(world, timesteps, seed=0, callback=timer)  # type: ignore[attr-defined]
         seconds = time.perf_counter() - start
         done = int(learner.info["timesteps"])
         rows.append(
             {
                 "benchmark": "training_robot_steps",
                 "method": name,
+                "obs_mode": world.obs_mode,  # a learner that takes only some inputs: its first
                 "robot_steps": done,
                 "seconds": seconds,
                 "per_s": done / seconds,

@@ -22,13 +22,15 @@ from suite.env.config import MOVES, EnvConfig, require_int
 from suite.env.env import InfoSamplingEnv, gain_scale, prior_of
 from suite.env.rules import (
     draw_starts,
+    greedy_choice,
     move_gain_features,
     move_targets,
     observation_dim,
     observations,
+    team_gain_features,
 )
 from suite.gp import ConditioningError, mutual_information
-from suite.gp.batched import BatchedInformationState
+from suite.gp.batched import BatchedInformationState, BatchedPlan, PlanStart
 from suite.gp.prior import DENSE_CELLS
 
 _MOVES = np.array(MOVES, dtype=np.int64)
@@ -216,6 +218,23 @@ class VectorisedWorlds(WorldBatch):
         self._returns += rewards
         return self._observations(), rewards, self._timestep >= self.budget
 
+    def _team_gains(self) -> tuple[np.ndarray, np.ndarray]:
+        """As ``InfoSamplingEnv._team_gains``, world by world: each robot's 8 move gains
+        (E, n, 8) given the visited cells and deterministic SSPG's moves for the robots before it
+        in this timestep (a ``BatchedPlan`` of one copy of each world), and the on-grid mask."""
+        cfg, n = self.config, self.config.n_robots
+        cells, ok = move_targets(cfg, self._positions)  # (E, n, 8)
+        if self._timestep >= self.budget:  # nothing left to plan: the gains input's
+            return self._state.gains(cells, ok), ok
+        values = np.zeros(cells.shape)
+        for w in range(self.n_worlds):
+            plan = BatchedPlan(PlanStart(self._state, w), 1, n)
+            plan.begin_timestep(n)
+            for i in range(n):
+                values[w, i] = plan.gains(cells[w, i][None], ok[w, i][None])[0]
+                plan.place(greedy_choice(values[w, i], ok[w, i])[None])
+        return values, ok
+
     def _observations(self) -> np.ndarray:
         cfg = self.config
         std = visited = None
@@ -234,6 +253,8 @@ class VectorisedWorlds(WorldBatch):
         if cfg.obs_mode == "gains":
             cells, ok = move_targets(cfg, self._positions)
             gains = move_gain_features(self._state.gains(cells, ok), ok, self._gain_scale)
+        elif cfg.obs_mode == "team_gains":
+            gains = team_gain_features(*self._team_gains(), self._gain_scale)
         return observations(cfg, self._positions, self._timestep, std, visited, gains)
 
     @property

@@ -13,9 +13,12 @@ from typing import Any, Union
 
 from suite.gp.information import REWARDS
 
-OBS_MODES = ("paper", "local", "global", "gains")
+OBS_MODES = ("paper", "local", "global", "gains", "team_gains")
 #: the inputs that carry the (2k+1)² patches
-PATCH_MODES = ("local", "gains")
+PATCH_MODES = ("local", "gains", "team_gains")
+#: the inputs that carry the 8 moves' one-step gains (``team_gains``: after the moves deterministic
+#: SSPG would give the robots before this one in the same timestep)
+GAIN_MODES = ("gains", "team_gains")
 START_MODES = ("random", "fixed")
 #: (drow, dcol) of the 8 actions, in index order N, NE, E, SE, S, SW, W, NW.
 MOVES = ((-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1))
@@ -199,7 +202,7 @@ class EnvConfig:
         per_robot = 3 + (
             2 * (2 * self.patch_radius + 1) ** 2 if self.obs_mode in PATCH_MODES else 0
         )
-        per_robot += 8 if self.obs_mode == "gains" else 0
+        per_robot += 8 if self.obs_mode in GAIN_MODES else 0
         per_robot += n if self.obs_mode == "global" else 0
         return int(total + 8 * 4 * self.n_robots * per_robot)
 

@@ -20,10 +20,12 @@ from pettingzoo import ParallelEnv
 from suite.env.config import MOVES, EnvConfig
 from suite.env.rules import (
     draw_starts,
+    greedy_choice,
     move_gain_features,
     move_targets,
     observation_dim,
     observations,
+    team_gain_features,
 )
 from suite.gp import ConditioningError, GridPrior, InformationState, mutual_information
 
@@ -221,9 +223,33 @@ class InfoSamplingEnv(ParallelEnv):
             values = np.zeros(cells.shape)
             values[ok] = self._state.gains(cells[ok])
             gains = move_gain_features(values, ok, self._gain_scale)[None]
+        elif self.config.obs_mode == "team_gains":
+            gains = team_gain_features(*self._team_gains(), self._gain_scale)[None]
         return observations(self.config, self.positions[None], self.timestep, std, visited, gains)[
             0
         ]
+
+    def _team_gains(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each robot's 8 move gains (n, 8) given the visited cells and the cells deterministic
+        SSPG moves robots 0..i−1 to in this timestep (planned on the shared state, then undone),
+        and the on-grid mask. Once the budget is spent no timestep is left to plan: then they
+        are the gains given the visited cells alone (the ``gains`` input's)."""
+        if self.timestep >= self.budget:
+            cells, ok = move_targets(self.config, self.positions)
+            values = np.zeros(cells.shape)
+            values[ok] = self._state.gains(cells[ok])
+            return values, ok
+        mark = self._state.checkpoint()
+        try:
+            planner = StepPlanner(self)
+            values = np.zeros((self.n_robots, len(MOVES)))
+            ok = np.zeros((self.n_robots, len(MOVES)), dtype=bool)
+            for i in range(self.n_robots):
+                values[i], ok[i] = planner.gains(i), self.on_grid(i)
+                planner.place(i, int(greedy_choice(values[i], ok[i])))
+        finally:
+            self._state.rollback(mark)
+        return values, ok
 
     def _infos(self) -> dict[str, dict]:
         return {

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from suite.env.config import MOVES, PATCH_MODES, EnvConfig
+from suite.env.config import GAIN_MODES, MOVES, PATCH_MODES, EnvConfig
 
 
 def draw_starts(config: EnvConfig, rng: np.random.Generator) -> np.ndarray:
@@ -28,11 +28,11 @@ def draw_starts(config: EnvConfig, rng: np.random.Generator) -> np.ndarray:
 def observation_dim(config: EnvConfig) -> int:
     """Length of one robot's observation: own cell (2), budget left (1) and the GP features of
     ``obs_mode`` (two (2k+1)² patches for ``local``, the whole map for ``global``, the patches and
-    the 8 moves' one-step gains for ``gains``)."""
+    the 8 moves' one-step gains for ``gains`` and ``team_gains``)."""
     n = 3
     if config.obs_mode in PATCH_MODES:
         n += 2 * (2 * config.patch_radius + 1) ** 2
-    if config.obs_mode == "gains":
+    if config.obs_mode in GAIN_MODES:
         n += len(MOVES)
     elif config.obs_mode == "global":
         n += config.n_cells
@@ -55,7 +55,7 @@ def observations(
         cells); needed unless ``obs_mode="paper"``.
     :param visited: (E, height, width) visited cells; needed for ``obs_mode="local"``.
     :param gains: (E, n, 8) each robot's move gains over the prior's best single-cell gain,
-        in [0, 1] (``move_gain_features``); needed for ``obs_mode="gains"``.
+        in [0, 1] (``move_gain_features``); needed for ``obs_mode`` in ``GAIN_MODES``.
     """
     cfg = config
     e, n = positions.shape[:2]
@@ -79,7 +79,7 @@ def observations(
     elif cfg.obs_mode == "global":
         assert std is not None
         parts.append(np.broadcast_to(std.reshape(e, 1, -1), (e, n, cfg.n_cells)))
-    if cfg.obs_mode == "gains":
+    if cfg.obs_mode in GAIN_MODES:
         assert gains is not None
         parts.append(gains)
     return np.concatenate(parts, axis=-1).astype(np.float32)
@@ -104,3 +104,26 @@ def move_gain_features(gains: np.ndarray, ok: np.ndarray, scale: float) -> np.nd
     gain max_y ½ log(Σ_yy Λ_yy); 0 off the grid and on visited cells, and a loss (late in an
     episode a visit can lower the objective) shown as 0, so every value lies in [0, 1]."""
     return np.clip(np.where(ok, gains, 0.0) / scale, 0.0, 1.0)
+
+
+def team_gain_features(gains: np.ndarray, ok: np.ndarray, scale: float) -> np.ndarray:
+    """The ``team_gains`` input: each move's one-step gain given the cells visited so far and
+    the moves deterministic SSPG gives the robots before this one in the same timestep, squashed
+    into (0, 1) by ½ (1 + tanh(gain / ``scale``)), 0 off the grid. The squash is strictly
+    increasing, so, unlike the clipped ``gains`` input, it keeps the order of every pair of
+    on-grid moves (a loss below a visited cell's 0, a gain past the prior's best single-cell gain
+    above it): the move of largest feature is deterministic SSPG's move, up to float32 ties."""
+    return np.where(ok, 0.5 * (1.0 + np.tanh(gains / scale)), 0.0)
+
+
+#: gains within this of the best (nats) are ties, broken by the lowest action index (as
+#: deterministic SSPG, ``sspg`` with ``tie_break="first"``, breaks them)
+GREEDY_TIE_TOL = 1e-12
+
+
+def greedy_choice(gains: np.ndarray, ok: np.ndarray) -> np.ndarray:
+    """Deterministic SSPG's move from each row of ``gains`` (…, 8): the on-grid move of largest
+    gain, the lowest action index among those within ``GREEDY_TIE_TOL`` of it."""
+    masked = np.where(ok, gains, -np.inf)
+    best = masked.max(axis=-1, keepdims=True)
+    return np.argmax(masked >= best - GREEDY_TIE_TOL, axis=-1)

@@ -105,13 +105,14 @@ class GreedyResidualPolicy(ActorCriticPolicy):
     correction from the MLP (the head's weights on the gains start at ``gain_scale`` · I, on the
     MLP's latent at SB3's small orthogonal init, and all of them train).
 
-    Untrained, its most likely move is the move of largest one-step gain given the cells visited so
-    far: greedy, with each robot unaware of the moves its teammates make in the same timestep
-    (SSPG knows those). PPO then learns where greedy is wrong, from the patches, the budget left
-    and the mean action.
+    Untrained, its most likely move is the move of largest feature: with ``obs_mode="team_gains"``
+    that is deterministic SSPG's move (the features are the gains after SSPG's moves for the robots
+    before it, in an order-keeping squash), with ``"gains"`` greedy with each robot unaware of its
+    teammates' moves in the same timestep. PPO then learns where that is wrong, from the patches,
+    the budget left and the mean action.
     """
 
-    def __init__(self, *args: Any, gain_start: int, gain_scale: float = 30.0, **kwargs: Any):
+    def __init__(self, *args: Any, gain_start: int, gain_scale: float = 100.0, **kwargs: Any):
         self.gain_start, self.gain_scale = int(gain_start), float(gain_scale)
         super().__init__(*args, **kwargs)
 
@@ -136,19 +137,19 @@ class GreedyResidualPolicy(ActorCriticPolicy):
 
 @register
 class PPOResidual(PPOLearner):
-    """PPO with ``GreedyResidualPolicy``: it starts as greedy on the ``gains`` input's one-step
-    gains and learns corrections to it; it trains on ``obs_mode="gains"`` only.
-    ``gain_scale`` sets how sharply the untrained policy prefers the move of largest gain (the
-    gains lie in [0, 1], as fractions of the prior's largest single-cell gain)."""
+    """PPO with ``GreedyResidualPolicy``: it starts as greedy on the one-step gains of its input
+    (``team_gains``: deterministic SSPG; ``gains``: greedy blind to teammates' same-timestep
+    moves) and learns corrections; it trains on those two inputs only. ``gain_scale`` sets how
+    sharply the untrained policy prefers the move of largest feature (features lie in [0, 1])."""
 
     name = "ppo_residual"
     summary = (
-        "PPO whose logits start as a scale times the moves' one-step gains (greedy) and learn "
-        "corrections; obs_mode gains only"
+        "PPO whose logits start as a scale times the moves' one-step gains (team_gains: "
+        "deterministic SSPG) and learn corrections; obs_mode team_gains or gains"
     )
     policy = GreedyResidualPolicy
-    obs_modes = ("gains",)
-    hyperparameters = {**PPOLearner.hyperparameters, "gain_scale": 30.0}
+    obs_modes = ("team_gains", "gains")
+    hyperparameters = {**PPOLearner.hyperparameters, "gain_scale": 100.0}
     own_options = ("gain_scale",)
 
     @classmethod

@@ -415,9 +415,9 @@ def _comparison(rows: pd.DataFrame) -> list[dict[str, Any]]:
     # our extensions against the paper's strongest baseline, at every robot count
     for method in BEYOND:
         present = teams[teams["method"] == method]
-        for mode in input_modes(present) if learns(method) else [None]:
-            if not present.empty:
-                out += _outperforms(teams, method, mode, "sspg", more_than=0)
+        modes: list[str | None] = list(input_modes(present)) if learns(method) else [None]
+        for own in modes if not present.empty else []:
+            out += _outperforms(teams, method, own, "sspg", more_than=0)
     # "a larger number of robots leads to a larger reward for all algorithms", per scenario
     for scenario, group in teams.groupby("scenario"):
         for lab in label_order(group["label"]):

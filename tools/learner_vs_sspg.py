@@ -29,27 +29,24 @@ from suite.methods import METHODS
 from suite.stats import iqm
 from suite.threads import limit_threads
 
-#: variant → (method, obs_mode, robot-steps of RL, hyperparameters)
+#: variant → (method, obs_mode, robot-steps of RL, hyperparameters); the rows under
+#: results/beyond/ are these variants
 VARIANTS = {
+    # PPO with the one-step gains (independent of teammates' moves) in its input
     "ppo_gains": ("ppo", "gains", 200_000, {}),
+    # behaviour cloning of 64 rollout episodes, then PPO
     "bc": ("ppo_imitation", "gains", 200_000, {}),
-    "residual": ("ppo_residual", "gains", 200_000, {}),
-    "residual_1m": ("ppo_residual", "gains", 1_000_000, {}),
-    "team_ppo": ("ppo", "team_gains", 200_000, {}),
-    "team_residual": ("ppo_residual", "team_gains", 200_000, {"gain_scale": 100.0}),
-    "team_residual_1m": ("ppo_residual", "team_gains", 1_000_000, {"gain_scale": 100.0}),
+    # the same, then 2 DAgger rounds of 32 episodes, then PPO
     "dagger": (
         "ppo_imitation",
         "gains",
         200_000,
         {"imitation": {"expert": "rollout", "episodes": 64, "dagger_rounds": 2}},
     ),
-    "dagger_paper": (
-        "ppo_imitation",
-        "paper",
-        200_000,
-        {"imitation": {"expert": "rollout", "episodes": 64, "dagger_rounds": 2}},
-    ),
+    # the residual policy on the gains blind to teammates (it starts 0.92× SSPG)
+    "residual": ("ppo_residual", "gains", 200_000, {"gain_scale": 30.0}),
+    # the residual policy on team_gains: it starts as deterministic SSPG
+    "team_residual": ("ppo_residual", "team_gains", 200_000, {"gain_scale": 100.0}),
 }
 
 
@@ -131,7 +128,8 @@ def summary(path: Path) -> pd.DataFrame:
         point, low, high = iqm_ratio(t)
         row["IQM / SSPG's IQM"] = f"{point:.3f} [{low:.3f}, {high:.3f}]"
         learner, sspg = seed_bootstrap(t, "learner"), seed_bootstrap(t, "sspg")
-        row["intervals apart"] = learner[1] > sspg[2] or learner[2] < sspg[1]
+        apart = learner[1] > sspg[2] or learner[2] < sspg[1]
+        row["intervals apart"] = apart if t["seed"].nunique() > 1 else "one seed"
         per_seed = t.groupby("seed").first()
         row["train s"] = round(float(per_seed["train_seconds"].mean()), 1)
         row["warm start s"] = round(float(per_seed["warm_start_seconds"].mean()), 1)

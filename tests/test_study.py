@@ -285,6 +285,10 @@ def test_spec_errors_for_checks_hyperparameters_and_inputs(tmp_path):
             ),
             r"inputs.mf_lstm_dqn must be a non-empty list",
         ),
+        (
+            LEARNING.replace('methods = ["rw", "mf_lstm_dqn"]', 'methods = ["rw", "ppo_residual"]'),
+            r"'ppo_residual' trains on obs_mode in \['team_gains', 'gains'\] only",
+        ),
     ]:
         (tmp_path / "bad.toml").write_text(text)
         with pytest.raises(ValueError, match=message):

@@ -219,15 +219,20 @@ class InfoSamplingEnv(ParallelEnv):
             std = (self.posterior_std() / self._prior_std)[None]
             visited = self.visited_mask()[None]
         if self.config.obs_mode == "gains":
-            cells, ok = move_targets(self.config, self.positions)
-            values = np.zeros(cells.shape)
-            values[ok] = self._state.gains(cells[ok])
-            gains = move_gain_features(values, ok, self._gain_scale)[None]
+            gains = move_gain_features(*self._gains(), self._gain_scale)[None]
         elif self.config.obs_mode == "team_gains":
             gains = team_gain_features(*self._team_gains(), self._gain_scale)[None]
         return observations(self.config, self.positions[None], self.timestep, std, visited, gains)[
             0
         ]
+
+    def _gains(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each robot's 8 move gains (n, 8) given the visited cells (0 off the grid), and the
+        on-grid mask."""
+        cells, ok = move_targets(self.config, self.positions)
+        values = np.zeros(cells.shape)
+        values[ok] = self._state.gains(cells[ok])
+        return values, ok
 
     def _team_gains(self) -> tuple[np.ndarray, np.ndarray]:
         """Each robot's 8 move gains (n, 8) given the visited cells and the cells deterministic
@@ -235,10 +240,7 @@ class InfoSamplingEnv(ParallelEnv):
         and the on-grid mask. Once the budget is spent no timestep is left to plan: then they
         are the gains given the visited cells alone (the ``gains`` input's)."""
         if self.timestep >= self.budget:
-            cells, ok = move_targets(self.config, self.positions)
-            values = np.zeros(cells.shape)
-            values[ok] = self._state.gains(cells[ok])
-            return values, ok
+            return self._gains()
         mark = self._state.checkpoint()
         try:
             planner = StepPlanner(self)

@@ -274,6 +274,15 @@ def _check_inputs(where: str, table: dict[str, Any]) -> None:
             f"{where} inputs must be a table of learner → list of inputs, got {inputs!r}"
         )
     methods = table.get("methods", [])
+    swept = _as_list(table.get("obs_mode", []))
+    for method in methods:  # a learner that trains on some inputs only must get those
+        allowed = METHODS[method].obs_modes
+        own = inputs.get(method, swept)
+        if allowed is not None and set(own) - set(allowed):
+            raise ValueError(
+                f"{where} {method!r} trains on obs_mode in {list(allowed)} only; give it "
+                f'inputs = {{ {method} = ["{allowed[0]}"] }}, got {own!r}'
+            )
     for method, modes in inputs.items():
         if method not in methods or not METHODS[method].learns:
             learners = [m for m in methods if METHODS[m].learns]

@@ -215,6 +215,16 @@ def test_planner_gains_equal_step_rewards():
         EnvConfig(height=5, width=5, n_robots=4, budget=6, obs_mode="gains", reward="eq4"),
         EnvConfig(height=6, width=7, n_robots=4, budget=8, obs_mode="team_gains"),
         EnvConfig(height=5, width=5, n_robots=3, budget=6, obs_mode="team_gains", reward="eq4"),
+        EnvConfig(height=3, width=3, n_robots=5, budget=7, starts="fixed", obs_mode="team_gains"),
+        EnvConfig(
+            height=12,
+            width=12,
+            n_robots=6,
+            budget=9,
+            lengthscale=1.7,
+            nugget=1e-7,
+            obs_mode="team_gains",
+        ),
     ],
     ids=[
         "paper",
@@ -226,6 +236,8 @@ def test_planner_gains_equal_step_rewards():
         "gains-eq4",
         "team-gains",
         "team-gains-eq4",
+        "team-gains-crowded",
+        "team-gains-12x12",
     ],
 )
 def test_vectorised_world_batch_equals_the_env_step_by_step(config):

@@ -30,7 +30,7 @@ from suite.env.rules import (
     team_gain_features,
 )
 from suite.gp import ConditioningError, mutual_information
-from suite.gp.batched import BatchedInformationState, BatchedPlan, PlanStart
+from suite.gp.batched import BatchedInformationState, factor_block
 from suite.gp.prior import DENSE_CELLS
 
 _MOVES = np.array(MOVES, dtype=np.int64)
@@ -219,20 +219,69 @@ class VectorisedWorlds(WorldBatch):
         return self._observations(), rewards, self._timestep >= self.budget
 
     def _team_gains(self) -> tuple[np.ndarray, np.ndarray]:
-        """As ``InfoSamplingEnv._team_gains``, world by world: each robot's 8 move gains
+        """As ``InfoSamplingEnv._team_gains``, for all worlds at once: each robot's 8 move gains
         (E, n, 8) given the visited cells and deterministic SSPG's moves for the robots before it
-        in this timestep (a ``BatchedPlan`` of one copy of each world), and the on-grid mask."""
-        cfg, n = self.config, self.config.n_robots
+        in this timestep, and the on-grid mask.
+
+        Only the 8n candidate cells U of the timestep matter (every cell SSPG places is one of
+        them), so each conditioner's matrix given the visits S is needed on U × U alone:
+        C = M_UU − V_Uᵀ V_U from the tracked whitened rows V (O(k · 64n²) per world, not the
+        O(k · N²) of a whole ``PlanStart``). Robot i's gains are then, with P the cells placed
+        before it in the timestep (a cell that earns nothing a unit row, as in
+        ``BatchedConditioner.push``) and L_P the Cholesky factor of C_PP,
+        c_u(S ∪ P) = c_u(S) − ‖L_P⁻¹ C_P,u‖², for Σ (and Λ for ``mi_gain``), exactly as
+        ``BatchedPlan.gains`` gives them."""
+        cfg, n, e = self.config, self.config.n_robots, self.n_worlds
         cells, ok = move_targets(cfg, self._positions)  # (E, n, 8)
         if self._timestep >= self.budget:  # nothing left to plan: the gains input's
             return self._state.gains(cells, ok), ok
+        state = self._state
+        conds = [c for c in (state.covariance, state.precision) if c is not None]
+        m = len(MOVES)
+        u = cells.reshape(e, n * m)  # the candidate cells U (0 off the grid; never read then)
+        blocks, diags = [], []
+        for cond in conds:
+            vu = np.take_along_axis(cond._v[:, : cond.k], u[:, None, :], axis=2)  # (E, k, 8n)
+            blocks.append(cond.matrix[u[:, :, None], u[:, None, :]] - vu.transpose(0, 2, 1) @ vu)
+            diags.append(np.take_along_axis(cond.diag, u, axis=1))
+        block, diag = np.concatenate(blocks), np.concatenate(diags)  # (K·E, 8n, 8n), (K·E, 8n)
+        k = len(conds)
+        rows = np.arange(k * e)
+        worlds = np.arange(e)
+        visited = state.visited
         values = np.zeros(cells.shape)
-        for w in range(self.n_worlds):
-            plan = BatchedPlan(PlanStart(self._state, w), 1, n)
-            plan.begin_timestep(n)
-            for i in range(n):
-                values[w, i] = plan.gains(cells[w, i][None], ok[w, i][None])[0]
-                plan.place(greedy_choice(values[w, i], ok[w, i])[None])
+        placed = np.zeros((e, n), dtype=np.intp)  # local index in U of each earlier placement
+        placed_cell = np.zeros((e, n), dtype=np.intp)
+        placed_fresh = np.zeros((e, n), dtype=bool)
+        for i in range(n):
+            cand, on = cells[:, i], ok[:, i]  # (E, 8)
+            fresh = on & ~visited[worlds[:, None], cand]
+            if i:  # a cell an earlier robot took in this timestep earns nothing
+                taken = (cand[:, :, None] == placed_cell[:, None, :i]) & placed_fresh[:, None, :i]
+                fresh &= ~taken.any(axis=2)
+            local = np.arange(i * m, (i + 1) * m)
+            var = diag[:, local]  # (K·E, 8)
+            if i:
+                p, pf = np.tile(placed[:, :i], (k, 1)), np.tile(placed_fresh[:, :i], (k, 1))
+                pp = block[rows[:, None, None], p[:, :, None], p[:, None, :]]
+                chol, _ = factor_block(pp, pf, "a lookahead", state.covariance._describe)
+                cross = block[rows[:, None, None], p[:, :, None], local[None, None, :]]
+                x = np.linalg.solve(chol, cross * pf[:, :, None])
+                var = var - np.einsum("wbm,wbm->wm", x, x)
+            both = np.tile(fresh, (k, 1))
+            if not np.all((var > 0) | ~both):
+                raise ConditioningError(
+                    "conditional variance is not positive in a lookahead: the prior is "
+                    f"numerically singular ({state.covariance._describe}); increase nugget or "
+                    "reduce lengthscale"
+                )
+            lam = var[e:] if k == 2 else self.prior.precision_diag[cand]
+            product = np.where(fresh, var[:e] * lam, 1.0)
+            values[:, i] = np.where(fresh, 0.5 * np.log(product), 0.0)
+            choice = greedy_choice(values[:, i], on)
+            placed[:, i] = i * m + choice
+            placed_cell[:, i] = cand[worlds, choice]
+            placed_fresh[:, i] = fresh[worlds, choice]
         return values, ok
 
     def _observations(self) -> np.ndarray:

@@ -35,4 +35,8 @@ def test_bench_learners_quick_writes_table(tmp_path):
     assert (split["collect_seconds"] <= split["seconds"]).all()
     vec = saved[saved["benchmark"] == "vecenv_robot_steps"].iloc[0]
     assert vec["vectorised_per_s"] > 0 and vec["env_by_env_per_s"] > 0 and vec["one_env_per_s"] > 0
+    team = saved[saved["benchmark"] == "vecenv_team_gains_robot_steps"].iloc[0]
+    assert team["obs_mode"] == "team_gains" and vec["obs_mode"] == "paper"
+    assert team["vectorised_per_s"] > 0 and team["env_by_env_per_s"] > 0
     assert "one env's step_team loop" in bench_learners.format_table(table)
+    assert "(team_gains input)" in bench_learners.format_table(table)

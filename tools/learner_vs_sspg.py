@@ -47,6 +47,18 @@ VARIANTS = {
     "residual": ("ppo_residual", "gains", 200_000, {"gain_scale": 30.0}),
     # the residual policy on team_gains: it starts as deterministic SSPG
     "team_residual": ("ppo_residual", "team_gains", 200_000, {"gain_scale": 100.0}),
+    # the same, trained 3× longer
+    "team_residual_long": ("ppo_residual", "team_gains", 600_000, {}),
+    # the same, 3× longer at a third of the learning rate and no entropy bonus (fine-tuning)
+    "team_residual_fine": (
+        "ppo_residual",
+        "team_gains",
+        600_000,
+        {"learning_rate": 3e-4, "ent_coef": 0.0},
+    ),
+    # 3× longer, exploring more: a softer start (gain_scale 30) or a larger entropy bonus
+    "team_residual_soft": ("ppo_residual", "team_gains", 600_000, {"gain_scale": 30.0}),
+    "team_residual_explore": ("ppo_residual", "team_gains", 600_000, {"ent_coef": 0.03}),
 }
 
 

@@ -127,18 +127,24 @@ def run(quick: bool = False, out_dir: str | Path = "results/bench") -> pd.DataFr
     rows.append(_recurrent_ppo_sb3_defaults(config, quick))
     worlds = 4 if quick else 16
     team_steps = 2 * config.budget_moves if quick else 10 * config.budget_moves
-    vec = _vecenv_throughput(config, team_steps=team_steps, n_worlds=worlds)
-    rows.append(
-        {
-            "benchmark": "vecenv_robot_steps",
-            "method": "",
-            "robot_steps": team_steps * worlds * config.n_robots,
-            "seconds": np.nan,
-            "per_s": vec["vectorised_per_s"],
-            "n_worlds": worlds,
-            **vec,
-        }
-    )
+    # the paper's input, and team_gains (ppo_residual's: SSPG planned in every observation)
+    for benchmark, world in (
+        ("vecenv_robot_steps", config),
+        ("vecenv_team_gains_robot_steps", config.replace(obs_mode="team_gains")),
+    ):
+        vec = _vecenv_throughput(world, team_steps=team_steps, n_worlds=worlds)
+        rows.append(
+            {
+                "benchmark": benchmark,
+                "method": "",
+                "obs_mode": world.obs_mode,
+                "robot_steps": team_steps * worlds * config.n_robots,
+                "seconds": np.nan,
+                "per_s": vec["vectorised_per_s"],
+                "n_worlds": worlds,
+                **vec,
+            }
+        )
     table = pd.DataFrame(rows)
     for key in ("height", "width", "n_robots", "budget_moves"):
         table[key] = getattr(config, key)
@@ -191,13 +197,13 @@ def format_table(table: pd.DataFrame) -> str:
             else ""
         )
         lines.append(f"{r.benchmark:<24} {r.method:<28} {r.per_s:>14.0f}{split}")
-    vec = table[table["benchmark"] == "vecenv_robot_steps"].iloc[0]
-    lines.append(
-        f"MeanFieldVecEnv, {int(vec.n_worlds)} worlds: {vec.vectorised_per_s:,.0f} robot-steps/s "
-        f"vectorised ({vec.vectorised_vs_one_env:.2f}× one env's step_team loop, "
-        f"{vec.one_env_per_s:,.0f}/s), {vec.env_by_env_per_s:,.0f}/s env by env "
-        f"({vec.env_by_env_vs_one_env:.2f}×)"
-    )
+    for vec in table[table["benchmark"].str.startswith("vecenv_")].itertuples():
+        lines.append(
+            f"MeanFieldVecEnv ({vec.obs_mode} input), {int(vec.n_worlds)} worlds: "
+            f"{vec.vectorised_per_s:,.0f} robot-steps/s vectorised ({vec.vectorised_vs_one_env:.2f}× "
+            f"one env's step_team loop, {vec.one_env_per_s:,.0f}/s), {vec.env_by_env_per_s:,.0f}/s "
+            f"env by env ({vec.env_by_env_vs_one_env:.2f}×)"
+        )
     if "vs_recurrent_ppo" in table:
         mf = table[table["method"] == "mf_lstm_dqn"]
         if len(mf):

@@ -56,6 +56,8 @@ VARIANTS = {
         600_000,
         {"learning_rate": 3e-4, "ent_coef": 0.0},
     ),
+    # 6× longer
+    "team_residual_longer": ("ppo_residual", "team_gains", 1_200_000, {}),
     # 3× longer, exploring more: a softer start (gain_scale 30) or a larger entropy bonus
     "team_residual_soft": ("ppo_residual", "team_gains", 600_000, {"gain_scale": 30.0}),
     "team_residual_explore": ("ppo_residual", "team_gains", 600_000, {"ent_coef": 0.03}),

@@ -30,7 +30,7 @@ from suite.env.rules import (
     team_gain_features,
 )
 from suite.gp import ConditioningError, mutual_information
-from suite.gp.batched import BatchedInformationState, factor_block
+from suite.gp.batched import BatchedInformationState, factor_block, singular
 from suite.gp.prior import DENSE_CELLS
 
 _MOVES = np.array(MOVES, dtype=np.int64)
@@ -251,13 +251,13 @@ class VectorisedWorlds(WorldBatch):
         visited = state.visited
         values = np.zeros(cells.shape)
         placed = np.zeros((e, n), dtype=np.intp)  # local index in U of each earlier placement
-        placed_cell = np.zeros((e, n), dtype=np.intp)
         placed_fresh = np.zeros((e, n), dtype=bool)
         for i in range(n):
             cand, on = cells[:, i], ok[:, i]  # (E, 8)
             fresh = on & ~visited[worlds[:, None], cand]
             if i:  # a cell an earlier robot took in this timestep earns nothing
-                taken = (cand[:, :, None] == placed_cell[:, None, :i]) & placed_fresh[:, None, :i]
+                earlier = np.take_along_axis(u, placed[:, :i], axis=1)  # their cells
+                taken = (cand[:, :, None] == earlier[:, None, :]) & placed_fresh[:, None, :i]
                 fresh &= ~taken.any(axis=2)
             local = np.arange(i * m, (i + 1) * m)
             var = diag[:, local]  # (K·E, 8)
@@ -270,17 +270,12 @@ class VectorisedWorlds(WorldBatch):
                 var = var - np.einsum("wbm,wbm->wm", x, x)
             both = np.tile(fresh, (k, 1))
             if not np.all((var > 0) | ~both):
-                raise ConditioningError(
-                    "conditional variance is not positive in a lookahead: the prior is "
-                    f"numerically singular ({state.covariance._describe}); increase nugget or "
-                    "reduce lengthscale"
-                )
+                raise singular("a lookahead", state.covariance._describe)
             lam = var[e:] if k == 2 else self.prior.precision_diag[cand]
             product = np.where(fresh, var[:e] * lam, 1.0)
             values[:, i] = np.where(fresh, 0.5 * np.log(product), 0.0)
             choice = greedy_choice(values[:, i], on)
             placed[:, i] = i * m + choice
-            placed_cell[:, i] = cand[worlds, choice]
             placed_fresh[:, i] = fresh[worlds, choice]
         return values, ok
 

@@ -15,6 +15,15 @@ from suite.gp.conditioning import ConditioningError, flush_tiny
 from suite.gp.prior import GridPrior
 
 
+def singular(where: str, describe: str) -> ConditioningError:
+    """The error of a non-positive conditional variance in ``where``, naming the prior's
+    parameters (``describe``) and what to change."""
+    return ConditioningError(
+        f"conditional variance is not positive in {where}: the prior is numerically "
+        f"singular ({describe}); increase nugget or reduce lengthscale"
+    )
+
+
 def factor_block(
     block: np.ndarray, fresh: np.ndarray, where: str, describe: str
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -34,10 +43,7 @@ def factor_block(
     except np.linalg.LinAlgError:
         ok = False
     if not ok:
-        raise ConditioningError(
-            f"conditional variance is not positive in {where}: the prior is numerically "
-            f"singular ({describe}); increase nugget or reduce lengthscale"
-        )
+        raise singular(where, describe)
     return chol, values
 
 
@@ -379,10 +385,7 @@ class BatchedPlan:
             ok = np.all((var > 0) | ~fresh)
             product = var * self.prior.precision_diag[safe]
         if not ok:
-            raise ConditioningError(
-                "conditional variance is not positive in a lookahead: the prior is numerically "
-                f"singular ({self.conditioner._describe}); increase nugget or reduce lengthscale"
-            )
+            raise singular("a lookahead", self.conditioner._describe)
         gains = np.zeros(cells.shape)
         gains[fresh] = 0.5 * np.log(product[fresh])
         self._query = (safe, fresh, gains, var, vq, x)

@@ -88,10 +88,12 @@ def scenarios(rows: pd.DataFrame) -> pd.Series:
     return team.where(pct.notna(), per_robot)
 
 
-def team_table(rows: pd.DataFrame) -> pd.DataFrame:
-    """One row per method × input × robots × budget × seed × episode (× training length)."""
+def team_table(rows: pd.DataFrame, worlds: tuple[str, ...] = ()) -> pd.DataFrame:
+    """One row per method × input × robots × budget × seed × episode (× training length), and
+    per value of the ``worlds`` columns (a study that varies the world: lengthscale, grid)."""
     rows = rows.assign(label=labels(rows), scenario=scenarios(rows))
-    keys = ["method", "label", "obs_mode", "scenario", "n_robots", "budget_moves", "seed"]
+    keys = ["method", "label", "obs_mode", "scenario", "n_robots", "budget_moves", *worlds]
+    keys += ["seed"]
     keys += ["episode"] + (["train_episodes"] if "train_episodes" in rows else [])
     agg = {"objective": ("objective", "first"), "team_return": ("team_return", "first")}
     if "upper_bound" in rows:

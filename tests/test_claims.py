@@ -429,6 +429,7 @@ def test_seed_table_is_the_mean_over_seed_means_with_halls_interval():
         ("comparison", lambda: _team_rows(lambda *a: 10.0, seeds=3)),
         ("distribution", lambda: _distribution_rows(1.8, 4.0, seeds=2)),
         ("objectives", lambda: _team_rows(lambda *a: 10.0, seeds=3, robots=(3,))),
+        ("sensitivity", lambda: _sensitivity_rows(lambda m, ell, side, seed: 10.0 + seed, seeds=3)),
     ],
 )
 def test_every_figure_is_drawn_as_png_and_pdf(check, rows, tmp_path):
@@ -510,3 +511,91 @@ def test_probability_of_improvement_figure_numbers_are_known_where_the_answer_is
     sspg = table[(table["label"] == "SSPG")]
     assert np.allclose(sspg[sspg["aggregate"] == "mean"]["value"], 1.0)
     assert (sspg["low"] < 1.0).all() and (sspg["high"] > 1.0).all()
+
+
+# ------------------------------------------------------------------- beyond: sensitivity
+#: (lengthscale, side) of a one-at-a-time sweep around ℓ = 1 on 19×19
+WORLDS = [(0.5, 19), (1.0, 19), (1.5, 19), (1.0, 10), (1.0, 32)]
+
+
+def _sensitivity_rows(objective, seeds=5):
+    """objective(method, lengthscale, side, seed) → one team per (world, method, seed,
+    episode); SSPG's objective depends on the seed, so a ratio to it is paired per seed."""
+    from suite.env.env import prior_of
+
+    rows = []
+    for ell, side in WORLDS:
+        cond = prior_of(EnvConfig(height=side, width=side, lengthscale=ell)).condition_number
+        for method, mode in (
+            ("sspg", "paper"),
+            ("rollout", "paper"),
+            ("ppo_residual", "team_gains"),
+        ):
+            for seed in range(seeds):
+                for episode in range(2):
+                    value = objective(method, ell, side, seed) + RNG.normal(0, 0.2)
+                    rows.append(
+                        dict(
+                            method=method,
+                            obs_mode=mode,
+                            n_robots=7,
+                            lengthscale=ell,
+                            height=side,
+                            width=side,
+                            prior_cond=cond,
+                            budget_pct=40.0,
+                            budget_moves=side * side * 4 // 70,
+                            seed=seed,
+                            episode=episode,
+                            robot=0,
+                            objective=value,
+                            team_return=value,
+                            upper_bound=500.0,
+                        )
+                    )
+    return pd.DataFrame(rows)
+
+
+def test_sensitivity_tests_every_world_against_sspg_both_ways(tmp_path):
+    from suite.study.claims import sensitivity_teams
+    from suite.study.figures import sensitivity_ratios
+
+    def objective(rollout, residual_where_worse):
+        def f(method, ell, side, seed):
+            sspg = 100.0 + seed + side
+            if method == "sspg":
+                return sspg
+            if method == "rollout":
+                return rollout * sspg
+            return (0.9 if (ell, side) == residual_where_worse else 1.05) * sspg
+
+        return f
+
+    rows = _sensitivity_rows(objective(1.1, (1.0, 32)))
+    records = check_claim("sensitivity", rows)
+    _check_records(records)
+    assert all(r["claim"].startswith("[beyond the paper] ") for r in records)
+    per_world = [r for r in records if "robots)" in r["claim"]]
+    assert len(per_world) == 2 * len(WORLDS)  # rollout and the learner in every world
+    assert set(_verdicts(records, "Rollout outperforms SSPG (ℓ =")) == {"confirmed"}
+    assert _verdicts(records, "Rollout outperforms SSPG in every setting") == ["confirmed"]
+    learner = "PPO-residual (with patches and SSPG-sequential gains) outperforms SSPG"
+    assert _verdicts(records, learner + " (ℓ = 1, 32×32") == ["refuted"]
+    assert _verdicts(records, learner + " (ℓ = 0.5, 19×19") == ["confirmed"]
+    assert _verdicts(records, learner + " in every setting") == ["refuted"]
+    r = next(r for r in records if "Rollout outperforms SSPG (ℓ = 1.5, 19×19" in r["claim"])
+    assert r["detail"]["lengthscale"] == 1.5 and r["detail"]["grid"] == "19×19"
+    assert r["detail"]["prior_cond"] > 1e6  # ℓ = 1.5: nearly singular, set by the nugget
+    assert r["detail"]["ratio"] == pytest.approx(1.1, abs=0.01)
+    flipped = check_claim("sensitivity", _sensitivity_rows(objective(0.95, None)))
+    assert _verdicts(flipped, "Rollout outperforms SSPG in every setting") == ["refuted"]
+    assert _verdicts(flipped, learner + " in every setting") == ["confirmed"]
+    # the figure's ratios are paired per seed: exactly 1.1 for rollout, noise aside
+    ratios = sensitivity_ratios(sensitivity_teams(rows))
+    roll = ratios[ratios["label"] == "Rollout"]
+    assert len(roll) == len(WORLDS) and np.allclose(roll["ratio"], 1.1, atol=0.01)
+    assert (roll["ci_low"] < roll["ratio"]).all() and (roll["ratio"] < roll["ci_high"]).all()
+    pngs = make_figures("sensitivity", rows, tmp_path)
+    assert [p.name for p in pngs] == ["sensitivity.png"] and (
+        tmp_path / "sensitivity.pdf"
+    ).is_file()

@@ -231,3 +231,15 @@ def test_lookahead_gains_match_direct_log_determinants(seed):
                 if on_grid[e, pick[e]]:
                     visited[e].add(int(cells[e, pick[e]]))
         plan.end_timestep()
+
+
+def test_condition_number_is_the_dense_covariances_on_many_random_priors():
+    from suite.gp.prior import GridPrior
+
+    rng = np.random.default_rng(7)
+    for _ in range(30):
+        h, w = (int(x) for x in rng.integers(2, 14, 2))
+        ell, nugget = float(rng.uniform(0.3, 1.5)), float(10 ** rng.uniform(-6, -1))
+        prior = GridPrior(h, w, ell, float(rng.uniform(0.5, 2.0)), nugget)
+        want = np.linalg.cond(prior.covariance())
+        assert prior.condition_number == pytest.approx(want, rel=1e-6 if want < 1e8 else 1e-3)

@@ -8,9 +8,11 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
+from suite.env import EnvConfig
 from suite.study import available_studies, expand, load_spec, run_study
 from suite.study.__main__ import main as study_main
 from suite.study.spec import cell_key
@@ -68,6 +70,7 @@ def test_every_shipped_study_expands_at_both_scales():
         "comparison",
         "distribution",
         "regression",
+        "sensitivity",
     } <= set(names)
     for name in names:
         spec = load_spec(name)
@@ -114,8 +117,20 @@ def test_outputs_and_resume(studies, tmp_path):
     )
     rows = pd.read_csv(out / "rows.csv.gz")
     assert len(rows) == 2 * 2 * 2 * 2  # methods × seeds × episodes × robots
-    assert {"upper_bound", "optimality_ratio", "cell", "lengthscale", "nugget"} <= set(rows.columns)
+    assert {
+        "upper_bound",
+        "optimality_ratio",
+        "cell",
+        "lengthscale",
+        "nugget",
+        "prior_cond",
+    } <= set(rows.columns)
     assert (rows["objective"] <= rows["upper_bound"] + 1e-9).all()
+    # every row carries its prior's conditioning, cond Σ of the dense covariance
+    from suite.env.env import prior_of
+
+    dense = np.linalg.cond(prior_of(EnvConfig(height=6, width=6)).covariance())
+    assert np.allclose(rows["prior_cond"], dense, rtol=1e-6)
     meta = json.loads((out / "meta.json").read_text())
     assert meta["cells"] == 4 and meta["cells_run_now"] == 4 and meta["versions"]["numpy"]
     assert (out / "objective.png").stat().st_size > 5000
@@ -237,6 +252,37 @@ def test_a_learner_with_its_own_inputs_gets_cells_at_those_only(tmp_path):
     (tmp_path / "plain" / "own.toml").write_text(LEARNING)
     plain = {cell_key(c) for c in expand(load_spec("own", tmp_path / "plain"), quick=True)}
     assert plain == {cell_key(c) for c in cells if c["method"] != "ppo"}
+
+
+def test_lengthscale_and_grid_vary_the_world_one_at_a_time_around_the_base(tmp_path):
+    swept = TINY.replace(
+        "episodes = 2\nmethods",
+        "episodes = 2\nlengthscale = [0.5, 1.0]\ngrid = [4, 6, 8]\nmethods",
+        1,
+    )
+    (tmp_path / "sweep.toml").write_text(swept)
+    cells = expand(load_spec("sweep", tmp_path), quick=False)
+    worlds = [(c["world"]["lengthscale"], c["world"]["height"], c["world"]["width"]) for c in cells]
+    # each lengthscale on the base 6×6, each grid at the base ℓ = 1; the base world once
+    assert list(dict.fromkeys(worlds)) == [(0.5, 6, 6), (1.0, 6, 6), (1.0, 4, 4), (1.0, 8, 8)]
+    assert len(cells) == 4 * 2 * 2  # worlds × seeds × methods
+    # the base world's cells are those of the spec without the sweep: their keys do not move
+    (tmp_path / "plain").mkdir()
+    (tmp_path / "plain" / "sweep.toml").write_text(TINY)
+    plain = {cell_key(c) for c in expand(load_spec("sweep", tmp_path / "plain"), quick=False)}
+    assert plain == {cell_key(c) for c, w in zip(cells, worlds) if w == (1.0, 6, 6)}
+    for bad, message in [
+        ("lengthscale = [0]", r"lengthscale must be a list of numbers in \[0.001, 1000\], got 0"),
+        ('lengthscale = ["1"]', r"lengthscale must be a list of numbers in .*, got '1'"),
+        ("lengthscale = [5000.0]", r"lengthscale must be a list of numbers in .*, got 5000.0"),
+        ("grid = [1]", r"grid must be a list of integers ≥ 2 \(the side of a square grid\), got 1"),
+        ("grid = [6.5]", r"grid must be a list of integers ≥ 2"),
+    ]:
+        (tmp_path / "bad.toml").write_text(
+            TINY.replace("episodes = 2\n", f"episodes = 2\n{bad}\n", 1)
+        )
+        with pytest.raises(ValueError, match=r"bad.toml: \[paper\] " + message):
+            load_spec("bad", tmp_path)
 
 
 def test_a_hyperparameter_change_reruns_that_learners_cells_only(tmp_path):
@@ -432,6 +478,7 @@ def test_all_runs_the_record_in_figure_order_and_leaves_side_studies_out(tmp_pat
         "convergence",
         "comparison",
         "distribution",
+        "sensitivity",  # no paper figure: after those that have one
     ]
     body = 'kind = "evaluate"\ncheck = "objectives"\n[world]\nheight = 4\nwidth = 4\n'
     (tmp_path / "b.toml").write_text('figure = "Fig. 3"\n' + body)

@@ -77,8 +77,9 @@ def _require_range(name: str, value: Any, low: float, high: float) -> None:
 class EnvConfig:
     """The world: grid, Gaussian-process prior, team, budget, reward and observations.
 
-    With ``lengthscale ≥ 1.5`` the prior is nearly singular (cond(Σ) ≈ 1/nugget) and the MI values
-    are set mostly by the nugget: read every number together with its lengthscale and nugget.
+    With ``lengthscale ≥ 1.5`` the prior is nearly singular (cond(Σ) ≈ λ_max/nugget) and the MI
+    values are set mostly by the nugget: read every number together with its lengthscale and
+    nugget.
     """
 
     height: int = 19

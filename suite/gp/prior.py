@@ -66,6 +66,13 @@ class GridPrior:
             self._dense_prec = 0.5 * (self._dense_prec + self._dense_prec.T)
 
     @property
+    def condition_number(self) -> float:
+        """cond(Σ) = λ_max / λ_min in the 2-norm (Σ is symmetric positive definite). λ_min is at
+        least variance · nugget, so cond(Σ) ≤ λ_max / (variance · nugget); near that ceiling the
+        prior is nearly singular and the MI values are set mostly by the nugget."""
+        return float(self.eigenvalues.max() / self.eigenvalues.min())
+
+    @property
     def log_det_covariance(self) -> float:
         """log |Σ| = Σ_ab log λ_ab."""
         return float(np.sum(np.log(self.eigenvalues)))

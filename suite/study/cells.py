@@ -10,6 +10,7 @@ import pandas as pd
 
 from suite.bounds import upper_bound
 from suite.env import EnvConfig
+from suite.env.env import prior_of
 from suite.evaluate import evaluate
 from suite.methods import METHODS, Budget
 from suite.methods.callbacks import EpisodeLog
@@ -73,7 +74,9 @@ def _evaluate_cell(cell: dict[str, Any], config: EnvConfig) -> pd.DataFrame:
 
 
 def _with_bounds(rows: pd.DataFrame, config: EnvConfig) -> pd.DataFrame:
-    """The certified bound of each episode's own start cells, and the objective's ratio to it."""
+    """The certified bound of each episode's own start cells, the objective's ratio to it, and
+    the prior's conditioning (``prior_cond``, cond Σ): near its ceiling λ_max/nugget the MI
+    values are set mostly by the nugget."""
     bounds: dict[tuple[tuple[int, int], ...], float] = {}
     values: list[float] = []
     for _, team in rows.groupby(["train_episodes", "episode"], sort=False, dropna=False):
@@ -83,6 +86,7 @@ def _with_bounds(rows: pd.DataFrame, config: EnvConfig) -> pd.DataFrame:
         values += [bounds[starts]] * len(team)
     rows["upper_bound"] = values
     rows["optimality_ratio"] = rows["objective"] / rows["upper_bound"]
+    rows["prior_cond"] = prior_of(config).condition_number
     return rows
 
 

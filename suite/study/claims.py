@@ -15,6 +15,7 @@ follows, its records saying so. Intervals over seeds are Hall's t-intervals (``s
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -92,6 +93,7 @@ def check_claim(kind: str, rows: pd.DataFrame) -> list[dict[str, Any]]:
         "comparison": _comparison,
         "distribution": _distribution,
         "objectives": _objectives,
+        "sensitivity": _sensitivity,
     }
     if kind not in checks:
         raise ValueError(f"check must be one of {tuple(checks)}, got {kind!r}")
@@ -336,11 +338,17 @@ BEYOND_PREFIX = "[beyond the paper] "
 
 
 def _outperforms(
-    teams: pd.DataFrame, method: str, mode: str | None, baseline: str, more_than: int
+    teams: pd.DataFrame,
+    method: str,
+    mode: str | None,
+    baseline: str,
+    more_than: int,
+    world: Callable[[pd.DataFrame], dict[str, Any]] | None = None,
 ) -> list[dict[str, Any]]:
     """ "METHOD outperforms BASELINE" in each setting (scenario × robots > ``more_than``): the
     difference of the seed means with its Welch interval and the probability of improvement;
-    then whether it holds in every setting. A method beyond the paper's says so in its text."""
+    then whether it holds in every setting. A method beyond the paper's says so in its text.
+    ``world`` adds entries to each setting's detail from its rows (the world it varies)."""
     label = label_of(method, mode)
     prefix = BEYOND_PREFIX if method in BEYOND else ""
     name = label_of(method)
@@ -378,6 +386,7 @@ def _outperforms(
                 poi_low=plo,
                 poi_high=phi,
                 poi_interval="95% percentile bootstrap over seeds (undercovers at few seeds)",
+                **(world(group) if world is not None else {}),
             )
         )
     if settings:
@@ -446,6 +455,48 @@ def _comparison(rows: pd.DataFrame) -> list[dict[str, Any]]:
                     robots=sorted(int(n) for n in per_seed["n_robots"].unique()),
                 )
             )
+    return out
+
+
+# ------------------------------------------------------------------- beyond: sensitivity
+#: the world columns the sensitivity study varies (one at a time) and records
+SENSITIVITY_WORLD = ("lengthscale", "height", "width", "prior_cond")
+
+
+def sensitivity_teams(rows: pd.DataFrame) -> pd.DataFrame:
+    """``team_table`` per world of the sensitivity study, its scenario naming the world:
+    "ℓ = 0.5, 19×19, team budget 40%"."""
+    teams = team_table(rows, SENSITIVITY_WORLD)
+    teams["scenario"] = [
+        f"ℓ = {ell:g}, {int(h)}×{int(w)}, {s}"
+        for ell, h, w, s in zip(
+            teams["lengthscale"], teams["height"], teams["width"], teams["scenario"]
+        )
+    ]
+    return teams
+
+
+def _world_detail(group: pd.DataFrame) -> dict[str, Any]:
+    first = group.iloc[0]
+    return {
+        "lengthscale": float(first["lengthscale"]),
+        "grid": f"{int(first['height'])}×{int(first['width'])}",
+        "prior_cond": float(first["prior_cond"]),
+    }
+
+
+def _sensitivity(rows: pd.DataFrame) -> list[dict[str, Any]]:
+    """Every method against SSPG in each world of the sweep (lengthscale, grid side), with the
+    prior's conditioning in each record's detail, then "in every world"."""
+    teams = sensitivity_teams(rows)
+    out: list[dict[str, Any]] = []
+    for method in dict.fromkeys(teams["method"]):
+        if method == "sspg":
+            continue
+        present = teams[teams["method"] == method]
+        modes: list[str | None] = list(input_modes(present)) if learns(method) else [None]
+        for own in modes:
+            out += _outperforms(teams, method, own, "sspg", more_than=0, world=_world_detail)
     return out
 
 

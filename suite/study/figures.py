@@ -28,6 +28,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.ticker import NullFormatter  # noqa: E402
 
 from suite.aggregate import (  # noqa: E402
     INPUT_ORDER,
@@ -47,6 +48,7 @@ from suite.schema import config_from_row  # noqa: E402
 from suite.stats import (  # noqa: E402
     CI_LABEL,
     iqm,
+    mean_ci,
     probability_of_improvement,
     stratified_bootstrap_ci,
 )
@@ -75,6 +77,7 @@ def make_figures(check: str, rows: pd.DataFrame, out: Path) -> list[Path]:
         "comparison": _comparison,
         "distribution": _distribution,
         "objectives": _objective_bars,
+        "sensitivity": _sensitivity,
     }[check]
     out.mkdir(parents=True, exist_ok=True)
     pngs = []
@@ -562,3 +565,101 @@ def _objective_bars(rows: pd.DataFrame) -> Drawn:
     ax.set_title(f"mean over seeds, {CI_LABEL}", fontsize=10)
     fig.tight_layout()
     return [(fig, "objective")]
+
+
+# ------------------------------------------------------------------- beyond: sensitivity
+def sensitivity_ratios(teams: pd.DataFrame) -> pd.DataFrame:
+    """Per world (lengthscale, grid), robots and method × input: the mean over seeds of each
+    seed's mean objective divided by SSPG's in the same world and seed (the same evaluation
+    episodes), with the 95% Hall t-interval; and the prior's cond Σ."""
+    keys = ["lengthscale", "height", "width", "prior_cond", "n_robots", "scenario", "seed"]
+    per_seed = teams.groupby([*keys, "label"], dropna=False)["objective"].mean().reset_index()
+    base = per_seed[per_seed["label"] == BASELINE].set_index(keys)["objective"]
+    out = []
+    for key, group in per_seed.groupby([*keys[:-1], "label"], dropna=False):
+        ratios = [
+            row.objective / base[tuple(row[k] for k in keys)]
+            for _, row in group.iterrows()
+            if tuple(row[k] for k in keys) in base.index
+        ]
+        if not ratios:
+            continue
+        point, low, high = mean_ci(np.asarray(ratios))
+        entry = dict(zip([*keys[:-1], "label"], key))
+        entry.update(ratio=point, ci_low=low, ci_high=high, seeds=len(ratios))
+        out.append(entry)
+    return pd.DataFrame(out)
+
+
+def _sensitivity(rows: pd.DataFrame) -> Drawn:
+    """Two columns: the lengthscale sweep (at the grid every lengthscale was run on) and the grid
+    sweep (at the lengthscale every grid was run on); above, each method's objective over
+    SSPG's; below, cond Σ of the prior."""
+    from suite.study.claims import sensitivity_teams
+
+    table = sensitivity_ratios(sensitivity_teams(rows))
+    worlds = table[["lengthscale", "height"]].drop_duplicates()
+    # the base world: the grid with the most lengthscales, the lengthscale with the most grids
+    grid = int(worlds.groupby("height")["lengthscale"].nunique().idxmax())
+    ell = float(worlds.groupby("lengthscale")["height"].nunique().idxmax())
+    sweeps = [
+        (
+            "lengthscale",
+            f"kernel lengthscale ℓ (cells), grid {grid}×{grid}",
+            table["height"] == grid,
+        ),
+        ("height", f"grid side (cells), ℓ = {ell:g}", table["lengthscale"] == ell),
+    ]
+    sweeps = [sw for sw in sweeps if table.loc[sw[2], sw[0]].nunique() > 1] or sweeps[:1]
+    fig, axes = plt.subplots(
+        2,
+        len(sweeps),
+        figsize=(5.4 * len(sweeps) + 2.8, 6.6),
+        squeeze=False,
+        sharex="col",
+        gridspec_kw={"height_ratios": [2.2, 1]},
+    )
+    order = [lab for lab in label_order(table["label"]) if lab != BASELINE]
+    robots = sorted(int(n) for n in table["n_robots"].unique())
+    for col, (x, title, mask) in enumerate(sweeps):
+        top, bottom = axes[0, col], axes[1, col]
+        sub = table[mask]
+        for label in order:
+            for n in robots:
+                group = sub[(sub["label"] == label) & (sub["n_robots"] == n)].sort_values(x)
+                if group.empty:
+                    continue
+                style = style_of(label)
+                name = label if len(robots) == 1 else f"{label}, {n} robots"
+                top.plot(group[x], group["ratio"], label=name, lw=1.5, ms=6, **style.line())
+                top.fill_between(
+                    group[x], group["ci_low"], group["ci_high"], color=style.color, alpha=0.12
+                )
+        top.axhline(1.0, color="0.35", ls=(0, (6, 3)), lw=1.2, label=f"{BASELINE} (= 1)")
+        top.set_ylabel(f"team objective / {BASELINE}'s")
+        top.set_title(title, fontsize=10)
+        cond = sub.drop_duplicates(x).sort_values(x)
+        bottom.semilogy(cond[x], cond["prior_cond"], color="0.25", marker="o", lw=1.2)
+        low, high = float(cond["prior_cond"].min()), float(cond["prior_cond"].max())
+        bottom.set_ylim(low / 4, max(high * 4, low * 40))  # at least a labelled decade
+        bottom.yaxis.set_minor_formatter(NullFormatter())
+        for xv, value in zip(cond[x], cond["prior_cond"]):
+            bottom.annotate(
+                f"{value:.2g}",
+                (xv, value),
+                textcoords="offset points",
+                xytext=(0, 6),
+                ha="center",
+                fontsize=8,
+            )
+        bottom.set_ylabel("cond Σ (prior)")
+        bottom.set_xlabel(title.split(",")[0])
+        bottom.set_xticks(sorted(sub[x].unique()))
+    axes[0, -1].legend(fontsize=8, loc="center left", bbox_to_anchor=(1.02, 0.5))
+    fig.suptitle(
+        f"Sensitivity to the world (beyond the paper): each method over {BASELINE} in the same "
+        f"world and seed, mean over {int(table['seeds'].max())} seeds, bands: {CI_LABEL}",
+        fontsize=10,
+    )
+    fig.tight_layout()
+    return [(fig, "sensitivity")]

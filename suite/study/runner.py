@@ -97,7 +97,8 @@ def run_study(
         "cell_wall_seconds_total": sum(walls.values()),
         "cell_wall_seconds": walls,
         "lengthscale_note": "with lengthscale ≥ 1.5 the MI values are set mostly by the nugget "
-        "(cond(Σ) ≈ 1/nugget); lengthscale and nugget are columns of every row",
+        "(cond(Σ) ≈ λ_max/nugget); lengthscale and nugget are columns of every row, cond Σ "
+        "(prior_cond) of every evaluation row",
         "versions": versions(),
         **git_state(),
         "hardware": {

@@ -7,7 +7,9 @@ changed copy of a shipped one), then among the specs shipped with the package (`
 A spec names its ``kind`` (how a cell runs), its ``check`` (which claim test of
 ``suite.study.claims`` its rows get), a base ``[world]`` (EnvConfig fields), two scales, ``[paper]``
 and ``[quick]``, each a table of sweep axes (``obs_mode`` a list: the paper's input and ours side
-by side; ``inputs``, a table of learner → list, gives a learner its own inputs instead), and
+by side; ``inputs``, a table of learner → list, gives a learner its own inputs instead;
+``lengthscale``, a list of kernel lengthscales, and ``grid``, a list of square grid sides, vary the
+world one at a time around ``[world]``, as ``budget_pct`` and ``budget`` do), and
 ``[hyperparameters.METHOD]`` tables of keyword arguments for a learner. A cell is one run: a full EnvConfig, a
 method, its full resolved hyperparameters (learners), a seed and what to do; its key is a hash of
 all of it, so a finished cell is recognised whatever else changes in the sweep, and changing one
@@ -25,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from suite.env import EnvConfig
-from suite.env.config import OBS_MODES, require_int
+from suite.env.config import LENGTHSCALE_RANGE, OBS_MODES, require_int
 from suite.methods import METHODS
 
 if sys.version_info >= (3, 11):
@@ -39,7 +41,15 @@ STUDIES_DIR = Path(__file__).resolve().parents[1] / "studies"
 LOCAL_STUDIES = Path("studies")
 KINDS = ("evaluate", "convergence", "scaling")
 #: the claim checks of ``suite.study.claims`` a spec can name with ``check = "..."``
-CHECKS = ("uncertainty", "scaling", "convergence", "comparison", "distribution", "objectives")
+CHECKS = (
+    "uncertainty",
+    "scaling",
+    "convergence",
+    "comparison",
+    "distribution",
+    "objectives",
+    "sensitivity",
+)
 TOP_KEYS = {
     "kind",
     "check",
@@ -66,6 +76,8 @@ SCALE_KEYS = {
     "stages",
     "warmup_episodes",
     "timed_episodes",
+    "lengthscale",
+    "grid",
 }
 #: what a study name may be: it becomes a folder and a file name
 NAME = re.compile(r"[A-Za-z0-9_]+")
@@ -218,6 +230,23 @@ def load_spec(name: str, directory: Path | None = None) -> StudySpec:
                 raise ValueError(
                     f"{path.name}: [{scale}] budget_pct must be numbers in (0, 100], got {value!r}"
                 )
+        low, high = LENGTHSCALE_RANGE
+        for value in _as_list(table.get("lengthscale", [])):
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float))
+                or not low <= value <= high
+            ):
+                raise ValueError(
+                    f"{path.name}: [{scale}] lengthscale must be a list of numbers in "
+                    f"[{low:g}, {high:g}], got {value!r}"
+                )
+        for value in _as_list(table.get("grid", [])):
+            if isinstance(value, bool) or not isinstance(value, int) or value < 2:
+                raise ValueError(
+                    f"{path.name}: [{scale}] grid must be a list of integers ≥ 2 (the side of a "
+                    f"square grid), got {value!r}"
+                )
         if "stages" in table:
             learners = [m for m in table.get("methods", []) if METHODS[m].learns]
             if not learners:
@@ -331,6 +360,18 @@ def _settings(spec: StudySpec, scale: dict[str, Any]) -> list[dict[str, Any]]:
     return out or [{}]
 
 
+def _variations(spec: StudySpec, scale: dict[str, Any]) -> list[dict[str, Any]]:
+    """The world variations, one factor at a time around ``[world]``: each ``lengthscale`` at
+    the base grid, then each ``grid`` side (a square grid) at the base lengthscale, a world in
+    both lists once; ``[{}]`` (the base world) when neither is swept."""
+    base = EnvConfig(**spec.world)
+    worlds = [(float(v), base.height, base.width) for v in _as_list(scale.get("lengthscale", []))]
+    worlds += [(base.lengthscale, int(s), int(s)) for s in _as_list(scale.get("grid", []))]
+    return [
+        {"lengthscale": ell, "height": h, "width": w} for ell, h, w in dict.fromkeys(worlds)
+    ] or [{}]
+
+
 def expand(spec: StudySpec, quick: bool, seeds: int | None = None) -> list[dict[str, Any]]:
     """The cells of a study at one scale (``seeds`` overrides the spec's seed count).
 
@@ -347,11 +388,29 @@ def expand(spec: StudySpec, quick: bool, seeds: int | None = None) -> list[dict[
     swept = list(modes)  # every learner's inputs, but those with their own
     modes = swept + [m for own in inputs.values() for m in own if m not in swept]
     cells = []
+    for variation in _variations(spec, scale):
+        cells += _expand_world(
+            spec, scale, {**spec.world, **variation}, robots, modes, n_seeds, inputs, swept
+        )
+    return cells
+
+
+def _expand_world(
+    spec: StudySpec,
+    scale: dict[str, Any],
+    base: dict[str, Any],
+    robots: list[Any],
+    modes: list[str],
+    n_seeds: int,
+    inputs: dict[str, list[str]],
+    swept: list[str],
+) -> list[dict[str, Any]]:
+    cells = []
     for n in robots:
         for setting in _settings(spec, scale):
             worlds = []
             for mode in modes:
-                world = dict(spec.world, n_robots=n, obs_mode=mode, **setting)
+                world = dict(base, n_robots=n, obs_mode=mode, **setting)
                 try:
                     worlds.append(EnvConfig(**world))  # validates every expanded world
                 except TypeError as err:

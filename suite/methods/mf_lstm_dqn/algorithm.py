@@ -13,6 +13,8 @@ Choices the paper leaves open, with their defaults (each an argument):
 - target ``"max"`` (the paper) or ``"boltzmann"``: Σ_a π(a) Q_target(x', a), π = softmax(Q/τ), the
   mean-field value of Yang et al. (2018);
 - mean action of the others (default) or of the whole group (``MeanFieldConfig.include_self``);
+  ``mean_action=False`` zeroes it in the input (the same network, blind to the mean field: the
+  ablation of the paper's contribution);
 - prioritised episode replay, proportional to the episode's mean |TD error| (default), or uniform;
 - hard target-network updates every ``target_update_interval`` episodes;
 - the last move's target is its reward alone: the budget is in the observation and nothing is
@@ -124,6 +126,9 @@ class Hyperparameters:
     """Initial importance-sampling exponent β (annealed to 1)."""
     shared: bool = True
     """One network for every robot (parameter sharing) or one per robot."""
+    mean_action: bool = True
+    """The mean action in the input (Eq. 6); False zeroes it, so the network never sees it (the
+    ablation of the mean field: the same network and input width)."""
     max_grad_norm: float = 10.0
     """Gradient clipping norm."""
 
@@ -159,7 +164,7 @@ class Hyperparameters:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and 0.0 <= value <= 1.0):
                 raise ValueError(f"{name} must be a number in [0, 1], got {value!r}")
-        for name in ("prioritized_replay", "shared"):
+        for name in ("prioritized_replay", "shared", "mean_action"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
 
@@ -222,7 +227,13 @@ class MFLSTMDQN:
         self.action_space = spaces.Discrete(N_ACTIONS)
         torch.manual_seed(seed)
         self.rng = np.random.default_rng(seed)
-        self.q_net = RobotQNetworks(self.input_dim, hp.hidden_size, self.n_robots, hp.shared)
+        self.q_net = RobotQNetworks(
+            self.input_dim,
+            hp.hidden_size,
+            self.n_robots,
+            hp.shared,
+            blind=0 if hp.mean_action else N_ACTIONS,
+        )
         self.q_target = copy.deepcopy(self.q_net)
         self.q_target.requires_grad_(False)
         self.optimizer = torch.optim.Adam(self.q_net.parameters(), lr=hp.learning_rate)

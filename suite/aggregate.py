@@ -64,6 +64,9 @@ def labels(rows: pd.DataFrame) -> pd.Series:
     out = pd.Series(
         [label_of(m, o) for m, o in zip(rows["method"], modes)], index=rows.index, dtype=object
     )
+    if "variant" in rows:  # a study's variant of a learner (an ablation): ", no mean action"
+        variant = rows["variant"]
+        out = out.where(variant.isna(), out + ", " + variant.astype(str).str.replace("_", " "))
     if "train_episodes" not in rows:
         return out
     stages = rows.groupby(out)["train_episodes"].nunique()
@@ -93,6 +96,7 @@ def team_table(rows: pd.DataFrame, worlds: tuple[str, ...] = ()) -> pd.DataFrame
     per value of the ``worlds`` columns (a study that varies the world: lengthscale, grid)."""
     rows = rows.assign(label=labels(rows), scenario=scenarios(rows))
     keys = ["method", "label", "obs_mode", "scenario", "n_robots", "budget_moves", *worlds]
+    keys += ["variant"] if "variant" in rows else []
     keys += ["seed"]
     keys += ["episode"] + (["train_episodes"] if "train_episodes" in rows else [])
     agg = {"objective": ("objective", "first"), "team_return": ("team_return", "first")}

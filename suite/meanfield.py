@@ -7,7 +7,9 @@ previous timestep (zeros at the first, or when N_i is empty):
 
 N_i = every other robot (default), every robot including i (``include_self``, as in Yang et al.'s
 reference code), or only those within Euclidean distance ``radius`` cells of robot i at the time of
-the observation. Every learner uses ``mean_action`` and ``MeanFieldObservation``: one definition.
+the observation. ``zeroed`` makes it zeros throughout (the observation keeps its width): the
+ablation of the paper's mean field, for any learner. Every learner uses
+``MeanFieldConfig.of_actions`` and ``MeanFieldObservation``: one definition.
 The parameter-shared Stable-Baselines3 VecEnv built on them is ``suite.vecenv.MeanFieldVecEnv``.
 """
 
@@ -15,6 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from gymnasium import spaces
@@ -33,10 +36,14 @@ class MeanFieldConfig:
     """Average the whole group, robot i included (Yang et al.'s code), instead of the others."""
     radius: float | None = None
     """Only robots within this Euclidean distance (cells); None = all robots."""
+    zeroed: bool = False
+    """The mean action is zeros at every step (the ablation of the mean field: the learner's
+    input keeps its width and never carries its teammates' actions)."""
 
     def __post_init__(self) -> None:
-        if not isinstance(self.include_self, bool):
-            raise ValueError(f"include_self must be True or False, got {self.include_self!r}")
+        for name in ("include_self", "zeroed"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
         if self.radius is not None and (
             isinstance(self.radius, bool)
             or not isinstance(self.radius, (int, float))
@@ -44,6 +51,29 @@ class MeanFieldConfig:
             or self.radius < 0
         ):
             raise ValueError(f"radius must be None or a finite number ≥ 0, got {self.radius!r}")
+
+    def of_actions(self, actions: np.ndarray, positions: np.ndarray) -> np.ndarray:
+        """(E, n, 8) mean actions of E teams' actions (E, n) at ``positions`` (E, n, 2), by this
+        config (zeros when ``zeroed``)."""
+        if self.zeroed:
+            return np.zeros((*np.shape(actions), N_ACTIONS))
+        return mean_action_batch(actions, positions, self.include_self, self.radius)
+
+    def to_dict(self) -> dict[str, Any]:
+        """What a saved model records (``from_dict`` reads it; ``zeroed`` may be absent)."""
+        return {"include_self": self.include_self, "radius": self.radius, "zeroed": self.zeroed}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> MeanFieldConfig:
+        unknown = set(data) - {"include_self", "radius", "zeroed"}
+        if unknown:
+            raise ValueError(
+                f"meanfield: unknown options {sorted(unknown)}; allowed: "
+                "['include_self', 'radius', 'zeroed']"
+            )
+        return cls(
+            bool(data.get("include_self", False)), data.get("radius"), data.get("zeroed", False)
+        )
 
 
 def mean_action(
@@ -99,9 +129,11 @@ class MeanFieldObservation:
         self, env: InfoSamplingEnv, observations: dict[str, np.ndarray] | np.ndarray
     ) -> np.ndarray:
         """(n, obs_dim + 8) float32 batch, robots in index order, from the env's dict or array."""
-        mf = mean_action(
-            self.previous, env.positions, self.meanfield.include_self, self.meanfield.radius
-        )
+        if self.previous is None:
+            mf = np.zeros((len(env.positions), N_ACTIONS))
+        else:
+            positions = np.asarray(env.positions)
+            mf = self.meanfield.of_actions(self.previous[None], positions[None])[0]
         if isinstance(observations, dict):
             observations = np.stack([observations[a] for a in env.possible_agents])
         return np.concatenate([observations, mf], axis=1).astype(np.float32)

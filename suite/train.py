@@ -50,6 +50,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="mean action over the whole group, self included",
     )
     parser.add_argument("--radius", type=float, help="mean action over robots within this distance")
+    parser.add_argument(
+        "--zero-mean-action",
+        action="store_true",
+        help="the mean action is zeros throughout (the ablation of the mean field)",
+    )
     parser.add_argument("--overwrite", action="store_true", help="replace a run already in --out")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     return parser
@@ -73,7 +78,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise ValueError(f"seed must be an integer ≥ 0, got {args.seed}")
         if args.worlds is not None and args.worlds < 1:
             raise ValueError(f"worlds must be an integer ≥ 1, got {args.worlds}")
-        meanfield = MeanFieldConfig(include_self=args.include_self, radius=args.radius)
+        meanfield = MeanFieldConfig(
+            include_self=args.include_self, radius=args.radius, zeroed=args.zero_mean_action
+        )
         out = Path(args.out)
         if out.exists() and not out.is_dir():
             raise ValueError(f"out: {args.out!r} exists and is not a directory")

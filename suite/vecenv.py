@@ -19,7 +19,7 @@ from stable_baselines3.common.vec_env.base_vec_env import (
 
 from suite.env import EnvConfig, world_batch
 from suite.env.config import require_int
-from suite.meanfield import N_ACTIONS, MeanFieldConfig, mean_action_batch, observation_space
+from suite.meanfield import N_ACTIONS, MeanFieldConfig, observation_space
 
 
 class MeanFieldVecEnv(VecEnv):
@@ -91,10 +91,9 @@ class MeanFieldVecEnv(VecEnv):
         if self._previous is None:
             meanact = np.zeros((e, n, N_ACTIONS), np.float32)
         else:
-            mf = self.meanfield
-            meanact = mean_action_batch(
-                self._previous, self.batch.positions, mf.include_self, mf.radius
-            ).astype(np.float32)
+            meanact = self.meanfield.of_actions(self._previous, self.batch.positions).astype(
+                np.float32
+            )
         return np.concatenate([self._obs, meanact], axis=2).reshape(e * n, -1)
 
     def step_async(self, actions: np.ndarray) -> None:

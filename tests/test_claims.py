@@ -430,6 +430,7 @@ def test_seed_table_is_the_mean_over_seed_means_with_halls_interval():
         ("distribution", lambda: _distribution_rows(1.8, 4.0, seeds=2)),
         ("objectives", lambda: _team_rows(lambda *a: 10.0, seeds=3, robots=(3,))),
         ("sensitivity", lambda: _sensitivity_rows(lambda m, ell, side, seed: 10.0 + seed, seeds=3)),
+        ("ablation", lambda: _ablation_rows(lambda v, mode, n, seed: 10.0 + seed, seeds=3)),
     ],
 )
 def test_every_figure_is_drawn_as_png_and_pdf(check, rows, tmp_path):
@@ -599,3 +600,76 @@ def test_sensitivity_tests_every_world_against_sspg_both_ways(tmp_path):
     assert [p.name for p in pngs] == ["sensitivity.png"] and (
         tmp_path / "sensitivity.pdf"
     ).is_file()
+
+
+# ------------------------------------------------------------------------ beyond: ablation
+def _ablation_rows(objective, seeds=5, robots=(3, 5, 7)):
+    """objective(variant or None, mode, n, seed) → a team per (…, episode); SSPG beside."""
+    rows = []
+    for n in robots:
+        cases = [("sspg", "paper", None)] + [
+            ("mf_lstm_dqn", mode, v)
+            for mode in ("paper", "local")
+            for v in (None, "no_mean_action", "per_robot_networks")
+        ]
+        for method, mode, variant in cases:
+            for seed in range(seeds):
+                for episode in range(2):
+                    base = 120.0 if method == "sspg" else objective(variant, mode, n, seed)
+                    value = base + RNG.normal(0, 0.5)
+                    rows.append(
+                        dict(
+                            method=method,
+                            obs_mode=mode,
+                            variant=variant,
+                            n_robots=n,
+                            budget_pct=40.0,
+                            budget_moves=361 * 4 // (10 * n),
+                            seed=seed,
+                            episode=episode,
+                            robot=0,
+                            objective=value,
+                            team_return=value,
+                            upper_bound=500.0,
+                            train_episodes=1500 if method == "mf_lstm_dqn" else None,
+                        )
+                    )
+    return pd.DataFrame(rows)
+
+
+def test_ablation_tests_the_learner_against_each_variant_both_ways():
+    def objective(helps):
+        def f(variant, mode, n, seed):
+            full = 80.0 + seed
+            if variant == "no_mean_action":
+                return full - 8.0 if helps else full + 8.0
+            if variant == "per_robot_networks":  # as good as the shared network
+                return full + (0.3 if n == 5 else -0.3)
+            return full
+
+        return f
+
+    records = check_claim("ablation", _ablation_rows(objective(helps=True)))
+    _check_records(records)
+    assert all(r["claim"].startswith("[beyond the paper] ") for r in records)
+    for label in ("MF-LSTM-DQN (paper input)", "MF-LSTM-DQN (with uncertainty patches)"):
+        helps = _verdicts(records, f"The mean action helps {label} (team budget 40%,")
+        assert helps == ["confirmed"] * 3
+        assert _verdicts(records, f"The mean action helps {label} in every setting") == [
+            "confirmed"
+        ]
+        same = _verdicts(records, f"{label} outperforms its variant per robot networks (")
+        assert "confirmed" not in same
+    paper = [r for r in records if "paper input" in r["claim"]]
+    assert records.index(paper[0]) == 0  # the paper's input first
+    r = next(r for r in records if r["claim"].startswith("[beyond the paper] The mean action"))
+    assert r["detail"]["variant"] == "no_mean_action" and r["value"] == pytest.approx(8.0, abs=0.5)
+    assert r["detail"]["probability_of_improvement"] == 1.0 and r["detail"]["poi_low"] > 0.5
+    hurts = check_claim("ablation", _ablation_rows(objective(helps=False)))
+    assert set(_verdicts(hurts, "The mean action helps MF-LSTM-DQN (paper input) (")) == {"refuted"}
+    assert _verdicts(hurts, "The mean action helps MF-LSTM-DQN (paper input) in every setting") == [
+        "refuted"
+    ]
+    # no variant in the rows: nothing to claim
+    plain = _ablation_rows(objective(helps=True))
+    assert check_claim("ablation", plain[plain["variant"].isna()].drop(columns="variant")) == []

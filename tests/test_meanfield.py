@@ -38,11 +38,50 @@ def test_mean_action_formula():
 
 
 @pytest.mark.parametrize(
-    "kwargs", [dict(radius=-1.0), dict(radius=float("nan")), dict(include_self=1)]
+    "kwargs",
+    [dict(radius=-1.0), dict(radius=float("nan")), dict(include_self=1), dict(zeroed="yes")],
 )
 def test_meanfield_config_errors(kwargs):
-    with pytest.raises(ValueError, match="radius|include_self"):
+    with pytest.raises(ValueError, match="radius|include_self|zeroed must be True or False"):
         MeanFieldConfig(**kwargs)
+    with pytest.raises(ValueError, match=r"meanfield: unknown options \['zero'\]"):
+        MeanFieldConfig.from_dict({"zero": True})
+
+
+def test_a_zeroed_mean_field_never_shows_the_teammates_actions(tmp_path):
+    """zeroed: the VecEnv, the acting observation and MF-LSTM-DQN's own episodes carry zeros
+    where the mean action goes, at every step; the option is saved with a model."""
+    from suite.meanfield import MeanFieldObservation
+    from suite.methods import METHODS
+    from suite.methods.mf_lstm_dqn import MFLSTMDQN
+
+    zeroed = MeanFieldConfig(zeroed=True)
+    assert MeanFieldConfig.from_dict(zeroed.to_dict()) == zeroed
+    assert MeanFieldConfig.from_dict({"include_self": False, "radius": None}) == MeanFieldConfig()
+    venv = MeanFieldVecEnv(CFG, n_worlds=2, meanfield=zeroed)
+    venv.seed(1)
+    venv.reset()
+    rng = np.random.default_rng(2)
+    for _ in range(CFG.budget):
+        obs, *_ = venv.step(rng.integers(0, 8, size=6))
+        np.testing.assert_array_equal(obs[:, 3:], 0.0)
+    env = InfoSamplingEnv(CFG)
+    obs, _ = env.reset(seed=0)
+    observe = MeanFieldObservation(zeroed)
+    observe.record([1, 2, 3])
+    np.testing.assert_array_equal(observe(env, obs)[:, 3:], 0.0)
+    observe = MeanFieldObservation(MeanFieldConfig())
+    observe.record([1, 2, 3])
+    assert observe(env, obs)[:, 3:].sum() > 0  # the same step, not zeroed
+    model = MFLSTMDQN(CFG, n_worlds=2, seed=0, meanfield=zeroed)
+    from suite.env.batch import world_batch
+
+    episode, _, _ = model._collect(world_batch(CFG, 2), 0.5)
+    np.testing.assert_array_equal(episode[..., 3:], 0.0)
+    assert MFLSTMDQN.load(model.save(tmp_path / "m")).meanfield == zeroed
+    learner = METHODS["ppo"].train(CFG, 64, seed=0, meanfield=zeroed)
+    assert learner.info["meanfield"]["zeroed"] is True
+    assert METHODS["ppo"].load(learner.save(tmp_path / "p"), CFG).meanfield == zeroed
 
 
 @pytest.mark.parametrize(

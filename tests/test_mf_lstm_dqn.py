@@ -126,29 +126,6 @@ def test_options_train_and_act(options):
     assert actions.shape == (3,) and ((0 <= actions) & (actions < 8)).all()
 
 
-def test_without_the_mean_action_the_network_never_sees_it(tmp_path):
-    """mean_action=False: Q-values (and so every action, in training and acting) do not move when
-    the mean-action columns of the input do; with it they do. The option is saved with the
-    model."""
-    rng = np.random.default_rng(3)
-    for mean_action in (True, False):
-        model = MFLSTMDQN(CFG, n_worlds=2, seed=0, learning_starts=2, mean_action=mean_action)
-        model.learn(8)
-        d = model.input_dim
-        x = torch.from_numpy(rng.random((2, 3, 4, d)).astype(np.float32))
-        other = x.clone()
-        other[..., -8:] = torch.from_numpy(rng.random((2, 3, 4, 8)).astype(np.float32))
-        with torch.no_grad():
-            moved = (model.q_net(x)[0] - model.q_net(other)[0]).abs().max().item()
-        assert (moved > 1e-6) == mean_action, (mean_action, moved)
-        loaded = MFLSTMDQN.load(model.save(tmp_path / f"m{mean_action}"))
-        assert loaded.hyperparameters.mean_action is mean_action
-        flat = x.reshape(-1, 4, d)[:, 0].numpy()
-        np.testing.assert_array_equal(model.predict(flat)[0], loaded.predict(flat)[0])
-    with pytest.raises(ValueError, match="mean_action must be True or False, got 0"):
-        MFLSTMDQN(CFG, mean_action=0)
-
-
 def test_one_net_per_robot_refuses_other_team_sizes():
     model = MFLSTMDQN(CFG, n_worlds=2, seed=0, shared=False)
     with pytest.raises(ValueError, match="whole teams of 3 robots"):

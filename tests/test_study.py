@@ -71,6 +71,7 @@ def test_every_shipped_study_expands_at_both_scales():
         "distribution",
         "regression",
         "sensitivity",
+        "ablation",
     } <= set(names)
     for name in names:
         spec = load_spec(name)
@@ -285,6 +286,57 @@ def test_lengthscale_and_grid_vary_the_world_one_at_a_time_around_the_base(tmp_p
             load_spec("bad", tmp_path)
 
 
+def test_variants_of_a_learner_run_beside_it_and_carry_their_name(tmp_path):
+    variants = "\n[variants.mf_lstm_dqn]\nno_mean_action = { meanfield = { zeroed = true } }\n"
+    folder = tmp_path / "studies"
+    folder.mkdir()
+    (folder / "abl.toml").write_text(
+        LEARNING.replace('obs_mode = ["paper", "local"]', 'obs_mode = ["paper"]') + variants
+    )
+    spec = load_spec("abl", folder)
+    cells = expand(spec, quick=True)
+    learners = [c for c in cells if c["method"] == "mf_lstm_dqn"]
+    # two seeds: the learner and its variant in each
+    want = ["", "", "no_mean_action", "no_mean_action"]
+    assert sorted(c.get("variant", "") for c in learners) == want
+    ablated = [c for c in learners if c.get("variant") == "no_mean_action"]
+    assert all(
+        c["meanfield"] == {"include_self": False, "radius": None, "zeroed": True} for c in ablated
+    )
+    assert all(c["hyperparameters"] == learners[0]["hyperparameters"] for c in ablated)
+    assert all(c["hyperparameters"]["batch_size"] == 4 for c in ablated)  # over the spec's own
+    # the learner's own cells are those of the spec without variants: their keys do not move
+    (tmp_path / "plain").mkdir()
+    (tmp_path / "plain" / "abl.toml").write_text(
+        LEARNING.replace('obs_mode = ["paper", "local"]', 'obs_mode = ["paper"]')
+    )
+    plain = {cell_key(c) for c in expand(load_spec("abl", tmp_path / "plain"), quick=True)}
+    assert plain == {cell_key(c) for c in cells if "variant" not in c}
+    out = run_study(
+        "abl", quick=True, results_dir=tmp_path / "r", reports_dir=None, progress=False, spec=spec
+    )
+    rows = pd.read_csv(out / "rows.csv.gz")
+    by = rows.groupby(rows["variant"].fillna("-"))["method"].unique()
+    assert sorted(by.index) == ["-", "no_mean_action"] and list(by["no_mean_action"]) == [
+        "mf_lstm_dqn"
+    ]
+    for bad, message in [
+        ("[variants.rw]\nx = { a = 1 }\n", r"\[variants.rw\]: method must be a learner"),
+        (
+            "[variants.mf_lstm_dqn]\nx = { colour = 1 }\n",
+            r"x must be a non-empty table of options of 'mf_lstm_dqn'; unknown: \['colour'\]",
+        ),
+        (
+            '[variants.mf_lstm_dqn]\n"no mean" = { shared = false }\n',
+            "variant name must be letters, digits and underscores",
+        ),
+        ("[variants.mf_lstm_dqn]\nx = 3\n", "x must be a non-empty table of options"),
+    ]:
+        (folder / "bad.toml").write_text(LEARNING + "\n" + bad)
+        with pytest.raises(ValueError, match=message):
+            load_spec("bad", folder)
+
+
 def test_a_hyperparameter_change_reruns_that_learners_cells_only(tmp_path):
     folder = tmp_path / "studies"
     folder.mkdir()
@@ -478,7 +530,8 @@ def test_all_runs_the_record_in_figure_order_and_leaves_side_studies_out(tmp_pat
         "convergence",
         "comparison",
         "distribution",
-        "sensitivity",  # no paper figure: after those that have one
+        "ablation",  # no paper figure: after those that have one, by name
+        "sensitivity",
     ]
     body = 'kind = "evaluate"\ncheck = "objectives"\n[world]\nheight = 4\nwidth = 4\n'
     (tmp_path / "b.toml").write_text('figure = "Fig. 3"\n' + body)

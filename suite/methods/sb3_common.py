@@ -186,7 +186,7 @@ class SB3Learner(Method):
         info = {
             "method": cls.name,
             "world": config.to_dict(),
-            "meanfield": {"include_self": meanfield.include_self, "radius": meanfield.radius},
+            "meanfield": meanfield.to_dict(),
             "hyperparameters": _jsonable(params),
             "budget": budget.to_dict(),
             # learners train whole rollouts or episodes: what was done, and what was asked
@@ -304,7 +304,7 @@ class SB3Learner(Method):
                 )
         check_world(info.get("world"), config, path)
         mf = info.get("meanfield", {})
-        meanfield = MeanFieldConfig(mf.get("include_self", False), mf.get("radius"))
+        meanfield = MeanFieldConfig.from_dict(mf)
         try:
             model = cls.algorithm.load(str(path), device="cpu")
         except Exception as err:  # SB3 raises many kinds for a file that is not its model

@@ -12,6 +12,7 @@ from suite.bounds import upper_bound
 from suite.env import EnvConfig
 from suite.env.env import prior_of
 from suite.evaluate import evaluate
+from suite.meanfield import MeanFieldConfig
 from suite.methods import METHODS, Budget
 from suite.methods.callbacks import EpisodeLog
 from suite.schema import config_columns
@@ -57,6 +58,7 @@ def _evaluate_cell(cell: dict[str, Any], config: EnvConfig) -> pd.DataFrame:
         budget,
         seed=seed,
         hyperparameters=cell.get("hyperparameters") or {},
+        meanfield=MeanFieldConfig.from_dict(cell.get("meanfield", {})),
         checkpoints=marks,
     )
     seconds = time.perf_counter() - start
@@ -68,6 +70,7 @@ def _evaluate_cell(cell: dict[str, Any], config: EnvConfig) -> pd.DataFrame:
             "train_episodes": point if budget.unit == "episodes" else None,
             "train_timesteps": budget.to_robot_steps(config, point),
             "train_seconds": seconds,
+            **({"variant": cell["variant"]} if "variant" in cell else {}),
         }
         frames.append(evaluate(config, acting, int(cell["episodes"]), seed, extra=extra))
     return _with_bounds(pd.concat(frames, ignore_index=True), config)

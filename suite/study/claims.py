@@ -94,6 +94,7 @@ def check_claim(kind: str, rows: pd.DataFrame) -> list[dict[str, Any]]:
         "distribution": _distribution,
         "objectives": _objectives,
         "sensitivity": _sensitivity,
+        "ablation": _ablation,
     }
     if kind not in checks:
         raise ValueError(f"check must be one of {tuple(checks)}, got {kind!r}")
@@ -497,6 +498,87 @@ def _sensitivity(rows: pd.DataFrame) -> list[dict[str, Any]]:
         modes: list[str | None] = list(input_modes(present)) if learns(method) else [None]
         for own in modes:
             out += _outperforms(teams, method, own, "sspg", more_than=0, world=_world_detail)
+    return out
+
+
+# ------------------------------------------------------------------------ beyond: ablation
+#: how a variant's claim reads where the name says what it removes ("the mean action helps")
+ABLATION_CLAIMS = {"no_mean_action": "The mean action helps {label}"}
+
+
+def _ablation(rows: pd.DataFrame) -> list[dict[str, Any]]:
+    """Each learner (each input, the paper's first) against each of its variants in the study
+    (``[variants.METHOD]``), per scenario × robots: the difference of the seed means, the
+    learner's minus the variant's, with its Welch interval, and the probability that a seed of
+    the learner beats a seed of the variant, with its bootstrap interval; then "in every
+    setting". A variant named ``no_mean_action`` reads "The mean action helps ..."."""
+    teams = team_table(rows)
+    if "variant" not in teams:
+        return []
+    out: list[dict[str, Any]] = []
+    for method in [m for m in dict.fromkeys(teams["method"]) if learns(m)]:
+        ours = teams[teams["method"] == method]
+        for mode in input_modes(ours):
+            mine = ours[ours["obs_mode"] == mode]
+            label = label_of(method, mode)
+            for variant in dict.fromkeys(mine["variant"].dropna()):
+                text = ABLATION_CLAIMS.get(
+                    variant, "{label} outperforms its variant " + variant.replace("_", " ")
+                ).format(label=label)
+                verdicts = []
+                for (scenario, n), group in mine.groupby(["scenario", "n_robots"]):
+                    full = _per_seed(group[group["variant"].isna()]).to_numpy()
+                    other = _per_seed(group[group["variant"] == variant]).to_numpy()
+                    if not len(full) or not len(other):
+                        continue
+                    d, lo, hi = diff_ci(full, other)
+                    p, plo, phi = probability_of_improvement(full, other)
+                    verdicts.append(verdict_of(lo, hi, 0.0))
+                    out.append(
+                        record(
+                            f"{BEYOND_PREFIX}{text} ({scenario}, {n} robots)",
+                            f"mean team objective over seeds, {label_of(method)} − its variant "
+                            f"{variant} (nats)",
+                            d,
+                            0.0,
+                            verdicts[-1],
+                            input=mode,
+                            variant=variant,
+                            scenario=scenario,
+                            n_robots=int(n),
+                            method=float(full.mean()),
+                            baseline=float(other.mean()),
+                            seeds=[len(full), len(other)],
+                            ci_low=lo,
+                            ci_high=hi,
+                            interval="95% Welch t-interval over seeds",
+                            probability_of_improvement=p,
+                            poi_low=plo,
+                            poi_high=phi,
+                            poi_interval="95% percentile bootstrap over seeds (undercovers at "
+                            "few seeds)",
+                        )
+                    )
+                if verdicts:
+                    wins = verdicts.count("confirmed")
+                    out.append(
+                        record(
+                            f"{BEYOND_PREFIX}{text} in every setting",
+                            "settings (scenario × robots) where the difference's interval lies "
+                            "above 0",
+                            wins,
+                            len(verdicts),
+                            "confirmed"
+                            if wins == len(verdicts)
+                            else "refuted"
+                            if "refuted" in verdicts
+                            else "inconclusive",
+                            input=mode,
+                            variant=variant,
+                            refuted_settings=verdicts.count("refuted"),
+                            inconclusive_settings=verdicts.count("inconclusive"),
+                        )
+                    )
     return out
 
 

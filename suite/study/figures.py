@@ -32,6 +32,7 @@ from matplotlib.ticker import NullFormatter  # noqa: E402
 
 from suite.aggregate import (  # noqa: E402
     INPUT_ORDER,
+    INPUTS,
     input_modes,
     label_of,
     label_order,
@@ -78,6 +79,7 @@ def make_figures(check: str, rows: pd.DataFrame, out: Path) -> list[Path]:
         "distribution": _distribution,
         "objectives": _objective_bars,
         "sensitivity": _sensitivity,
+        "ablation": _ablation,
     }[check]
     out.mkdir(parents=True, exist_ok=True)
     pngs = []
@@ -663,3 +665,52 @@ def _sensitivity(rows: pd.DataFrame) -> Drawn:
     )
     fig.tight_layout()
     return [(fig, "sensitivity")]
+
+
+# ------------------------------------------------------------------------ beyond: ablation
+def _ablation(rows: pd.DataFrame) -> Drawn:
+    """One panel per learner input (and scenario): the team objective against the number of
+    robots for the learner, each of its variants and the heuristics; the learner in its own
+    style, its variants in colours and markers of their own (the same in every panel)."""
+    teams = team_table(rows)
+    table = seed_table(teams, ["label", "method", "obs_mode", "scenario", "n_robots"])
+    variants = list(dict.fromkeys(teams["variant"].dropna())) if "variant" in teams else []
+    # the learner's own colour is the first of "colorblind": its variants take the others
+    palette = (sns.color_palette("colorblind", 10)[1:] * 2)[: max(len(variants), 1)]
+    markers = ["s", "^", "D", "v", "P", "X", "*", "h"]
+    modes = input_modes(teams)
+    panels = [(mode, sc) for mode in modes for sc in _scenario_order(teams)]
+    fig, axes = plt.subplots(
+        1, len(panels), figsize=(5.2 * len(panels) + 3.2, 4.8), squeeze=False, sharey=True
+    )
+    for ax, (mode, scenario) in zip(axes.flat, panels):
+        sub = table[(table["scenario"] == scenario)]
+        shown = sub[(sub["obs_mode"] == mode) | sub["obs_mode"].isna()]
+        for label in label_order(shown["label"]):
+            group = shown[shown["label"] == label].sort_values("n_robots")
+            variant = next(
+                (v for v in variants if label.endswith(", " + v.replace("_", " "))), None
+            )
+            if variant is None:
+                kw = style_of(label).line()
+                colour = kw["color"]
+            else:
+                i = variants.index(variant)
+                colour = palette[i]
+                kw = {"color": colour, "marker": markers[i % len(markers)], "ls": "--"}
+            ax.plot(group["n_robots"], group["objective"], label=label, lw=1.5, ms=6, **kw)
+            ax.fill_between(
+                group["n_robots"], group["ci_low"], group["ci_high"], color=colour, alpha=0.1
+            )
+        ax.set_title(f"{INPUTS[mode]}, {scenario}", fontsize=10)
+        ax.set_xticks(sorted(shown["n_robots"].unique()))
+        ax.set_xlabel("robots")
+        ax.set_ylabel("team objective (nats)")
+        ax.legend(fontsize=7, loc="lower right")
+    fig.suptitle(
+        "Ablations of the learner (beyond the paper): each variant trained and evaluated on the "
+        f"same worlds and seeds, mean over {int(table['seeds'].max())} seeds, bands: {CI_LABEL}",
+        fontsize=10,
+    )
+    fig.tight_layout()
+    return [(fig, "ablation")]

@@ -10,7 +10,11 @@ and ``[quick]``, each a table of sweep axes (``obs_mode`` a list: the paper's in
 by side; ``inputs``, a table of learner → list, gives a learner its own inputs instead;
 ``lengthscale``, a list of kernel lengthscales, and ``grid``, a list of square grid sides, vary the
 world one at a time around ``[world]``, as ``budget_pct`` and ``budget`` do), and
-``[hyperparameters.METHOD]`` tables of keyword arguments for a learner. A cell is one run: a full EnvConfig, a
+``[hyperparameters.METHOD]`` tables of keyword arguments for a learner, and ``[variants.METHOD]``
+tables of named variants of a learner (``NAME = { option = value }``, over its hyperparameters;
+``meanfield = { zeroed = true }`` sets its ``MeanFieldConfig``),
+each trained and evaluated beside the learner itself, its cells and rows carrying ``variant``
+(an ablation). A cell is one run: a full EnvConfig, a
 method, its full resolved hyperparameters (learners), a seed and what to do; its key is a hash of
 all of it, so a finished cell is recognised whatever else changes in the sweep, and changing one
 hyperparameter reruns that learner's cells only.
@@ -28,6 +32,7 @@ from typing import Any
 
 from suite.env import EnvConfig
 from suite.env.config import LENGTHSCALE_RANGE, OBS_MODES, require_int
+from suite.meanfield import MeanFieldConfig
 from suite.methods import METHODS
 
 if sys.version_info >= (3, 11):
@@ -49,6 +54,7 @@ CHECKS = (
     "distribution",
     "objectives",
     "sensitivity",
+    "ablation",
 )
 TOP_KEYS = {
     "kind",
@@ -61,6 +67,7 @@ TOP_KEYS = {
     "paper",
     "quick",
     "hyperparameters",
+    "variants",
 }
 SCALE_KEYS = {
     "seeds",
@@ -111,6 +118,8 @@ class StudySpec:
     record: bool = True
     #: where this study departs from the paper (stated in its report)
     deviations: tuple[str, ...] = ()
+    #: learner → variant name → hyperparameters over the learner's in this study
+    variants: dict[str, dict[str, dict[str, Any]]] = field(default_factory=dict)
 
     def scale(self, quick: bool) -> dict[str, Any]:
         return self.scales["quick" if quick else "paper"]
@@ -279,6 +288,7 @@ def load_spec(name: str, directory: Path | None = None) -> StudySpec:
                 f"{path.name}: [hyperparameters.{method}] has unknown keys {bad}; "
                 f"allowed: {sorted(allowed)}"
             )
+    variants = _check_variants(path.name, data.get("variants", {}), hyper)
     return StudySpec(
         name=name,
         kind=kind,
@@ -291,7 +301,51 @@ def load_spec(name: str, directory: Path | None = None) -> StudySpec:
         hyperparameters=hyper,
         record=record,
         deviations=tuple(deviations),
+        variants=variants,
     )
+
+
+def _check_variants(
+    where: str, table: Any, hyper: dict[str, dict[str, Any]]
+) -> dict[str, dict[str, dict[str, Any]]]:
+    """``[variants.METHOD]``: a learner → a table of variant name → its hyperparameters (options
+    of that learner), each name letters, digits and underscores."""
+    if not isinstance(table, dict):
+        raise ValueError(f"{where}: variants must be tables [variants.METHOD], got {table!r}")
+    out: dict[str, dict[str, dict[str, Any]]] = {}
+    for method, named in table.items():
+        if method not in METHODS or not METHODS[method].learns:
+            learners = sorted(m for m, c in METHODS.items() if c.learns)
+            raise ValueError(
+                f"{where}: [variants.{method}]: method must be a learner, one of {learners}"
+            )
+        if not isinstance(named, dict) or not named:
+            raise ValueError(
+                f"{where}: [variants.{method}] must be a non-empty table of NAME = {{ option = "
+                f"value }}, got {named!r}"
+            )
+        allowed = [*getattr(METHODS[method], "hyperparameters", {}), "meanfield"]
+        for name, params in named.items():
+            if not NAME.fullmatch(name):
+                raise ValueError(
+                    f"{where}: [variants.{method}] variant name must be letters, digits and "
+                    f"underscores, got {name!r}"
+                )
+            if not isinstance(params, dict) or not params or set(params) - set(allowed):
+                bad = sorted(set(params) - set(allowed)) if isinstance(params, dict) else params
+                raise ValueError(
+                    f"{where}: [variants.{method}] {name} must be a non-empty table of options "
+                    f"of {method!r}; unknown: {bad}; allowed: {sorted(allowed)}"
+                )
+            if "meanfield" in params:
+                try:
+                    MeanFieldConfig.from_dict(dict(params["meanfield"]))
+                except (TypeError, ValueError) as err:
+                    raise ValueError(
+                        f"{where}: [variants.{method}] {name}: meanfield: {err}"
+                    ) from None
+        out[method] = {name: dict(params) for name, params in named.items()}
+    return out
 
 
 def _check_inputs(where: str, table: dict[str, Any]) -> None:
@@ -456,8 +510,15 @@ def _cells_of(
         cell = base | {"method": method, "episodes": int(scale.get("episodes", 10))}
         cell["train"] = _training(scale, method) if learns else None
         if learns:
-            cell["hyperparameters"] = resolved_hyperparameters(spec, method)
+            hyper = resolved_hyperparameters(spec, method)
+            cell["hyperparameters"] = hyper
         cells.append(cell)
+        for name, params in spec.variants.get(method, {}).items() if learns else ():
+            options = {k: v for k, v in params.items() if k != "meanfield"}
+            variant = cell | {"hyperparameters": {**hyper, **options}, "variant": name}
+            if "meanfield" in params:
+                variant["meanfield"] = MeanFieldConfig.from_dict(params["meanfield"]).to_dict()
+            cells.append(variant)
     return cells
 
 

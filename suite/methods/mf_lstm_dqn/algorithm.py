@@ -12,9 +12,8 @@ Choices the paper leaves open, with their defaults (each an argument):
 - parameters shared by all robots (``shared=True``) or one network per robot;
 - target ``"max"`` (the paper) or ``"boltzmann"``: Σ_a π(a) Q_target(x', a), π = softmax(Q/τ), the
   mean-field value of Yang et al. (2018);
-- mean action of the others (default) or of the whole group (``MeanFieldConfig.include_self``);
-  ``mean_action=False`` zeroes it in the input (the same network, blind to the mean field: the
-  ablation of the paper's contribution);
+- mean action of the others (default) or of the whole group (``MeanFieldConfig.include_self``),
+  or none (``MeanFieldConfig.zeroed``: the ablation of the mean field);
 - prioritised episode replay, proportional to the episode's mean |TD error| (default), or uniform;
 - hard target-network updates every ``target_update_interval`` episodes;
 - the last move's target is its reward alone: the budget is in the observation and nothing is
@@ -52,7 +51,7 @@ from suite.env import EnvConfig, WorldBatch, world_batch
 from suite.env.config import require_int
 from suite.env.rules import observation_dim
 from suite.io import atomic_path
-from suite.meanfield import N_ACTIONS, MeanFieldConfig, mean_action_batch
+from suite.meanfield import N_ACTIONS, MeanFieldConfig
 from suite.methods.callbacks import TeamReturnLogger
 from suite.methods.mf_lstm_dqn.buffer import EpisodeReplay
 from suite.methods.mf_lstm_dqn.policies import RobotQNetworks
@@ -126,9 +125,6 @@ class Hyperparameters:
     """Initial importance-sampling exponent β (annealed to 1)."""
     shared: bool = True
     """One network for every robot (parameter sharing) or one per robot."""
-    mean_action: bool = True
-    """The mean action in the input (Eq. 6); False zeroes it, so the network never sees it (the
-    ablation of the mean field: the same network and input width)."""
     max_grad_norm: float = 10.0
     """Gradient clipping norm."""
 
@@ -164,7 +160,7 @@ class Hyperparameters:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and 0.0 <= value <= 1.0):
                 raise ValueError(f"{name} must be a number in [0, 1], got {value!r}")
-        for name in ("prioritized_replay", "shared", "mean_action"):
+        for name in ("prioritized_replay", "shared"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
 
@@ -227,13 +223,7 @@ class MFLSTMDQN:
         self.action_space = spaces.Discrete(N_ACTIONS)
         torch.manual_seed(seed)
         self.rng = np.random.default_rng(seed)
-        self.q_net = RobotQNetworks(
-            self.input_dim,
-            hp.hidden_size,
-            self.n_robots,
-            hp.shared,
-            blind=0 if hp.mean_action else N_ACTIONS,
-        )
+        self.q_net = RobotQNetworks(self.input_dim, hp.hidden_size, self.n_robots, hp.shared)
         self.q_target = copy.deepcopy(self.q_net)
         self.q_target.requires_grad_(False)
         self.optimizer = torch.optim.Adam(self.q_net.parameters(), lr=hp.learning_rate)
@@ -462,7 +452,7 @@ class MFLSTMDQN:
             actions = np.where(explore, self.rng.integers(0, N_ACTIONS, size=(e, n)), actions)
             env_obs, rewards, _ = batch.step(actions)
             # the mean action of the timestep just taken enters the next observation (Eq. 6)
-            meanact = mean_action_batch(actions, batch.positions, mf.include_self, mf.radius)
+            meanact = mf.of_actions(actions, batch.positions)
             x = np.concatenate([env_obs, meanact.astype(np.float32)], axis=2)
             act_buf[:, :, t] = actions
             rew_buf[:, :, t] = rewards
@@ -526,10 +516,7 @@ class MFLSTMDQN:
         data = {
             "class": type(self).__name__,
             "config": self.config.to_dict(),
-            "meanfield": {
-                "include_self": self.meanfield.include_self,
-                "radius": self.meanfield.radius,
-            },
+            "meanfield": self.meanfield.to_dict(),
             "params": self.params,
             "num_episodes": self.num_episodes,
             "num_timesteps": self.num_timesteps,
@@ -563,7 +550,7 @@ class MFLSTMDQN:
         mf = data["meanfield"]
         model = cls(
             EnvConfig.from_dict(data["config"]),
-            meanfield=MeanFieldConfig(mf["include_self"], mf["radius"]),
+            meanfield=MeanFieldConfig.from_dict(mf),
             **data["params"],
         )
         model.q_net.load_state_dict(weights["q_net"])

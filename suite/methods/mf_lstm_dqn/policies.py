@@ -31,17 +31,13 @@ class LSTMQNetwork(nn.Module):
 class RobotQNetworks(nn.Module):
     """Parameter sharing (one network for every robot) or one network per robot.
 
-    Inputs are laid out robot-major inside each batch row: x (B, n, T, d). With ``blind`` = k the
-    last k input columns (the mean action) are zeroed before the networks see them.
+    Inputs are laid out robot-major inside each batch row: x (B, n, T, d).
     """
 
-    def __init__(
-        self, input_dim: int, hidden_size: int, n_robots: int, shared: bool, blind: int = 0
-    ) -> None:
+    def __init__(self, input_dim: int, hidden_size: int, n_robots: int, shared: bool) -> None:
         super().__init__()
         self.shared = shared
         self.n_robots = n_robots
-        self.blind = int(blind)
         count = 1 if shared else n_robots
         self.nets = nn.ModuleList(LSTMQNetwork(input_dim, hidden_size) for _ in range(count))
 
@@ -50,8 +46,6 @@ class RobotQNetworks(nn.Module):
     ) -> tuple[torch.Tensor, tuple[torch.Tensor, torch.Tensor]]:
         """x (B, n, T, d) → Q (B, n, T, 8); state (h, c) each (1, B·n, hidden), robot-major."""
         b, n, t, d = x.shape
-        if self.blind:
-            x = torch.cat([x[..., : d - self.blind], x.new_zeros(b, n, t, self.blind)], dim=-1)
         if self.shared:
             q, state = self.nets[0](x.reshape(b * n, t, d), state)
             return q.reshape(b, n, t, -1), state

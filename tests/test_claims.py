@@ -431,6 +431,7 @@ def test_seed_table_is_the_mean_over_seed_means_with_halls_interval():
         ("objectives", lambda: _team_rows(lambda *a: 10.0, seeds=3, robots=(3,))),
         ("sensitivity", lambda: _sensitivity_rows(lambda m, ell, side, seed: 10.0 + seed, seeds=3)),
         ("ablation", lambda: _ablation_rows(lambda v, mode, n, seed: 10.0 + seed, seeds=3)),
+        ("transfer", lambda: _transfer_rows(lambda n, m, seed: 10.0 + seed, seeds=3)),
     ],
 )
 def test_every_figure_is_drawn_as_png_and_pdf(check, rows, tmp_path):
@@ -673,3 +674,69 @@ def test_ablation_tests_the_learner_against_each_variant_both_ways():
     # no variant in the rows: nothing to claim
     plain = _ablation_rows(objective(helps=True))
     assert check_claim("ablation", plain[plain["variant"].isna()].drop(columns="variant")) == []
+
+
+# ------------------------------------------------------------------------ beyond: transfer
+def _transfer_rows(objective, seeds=5, counts=(2, 3, 5, 7), sources=(3, 5)):
+    """objective(train n or None, m, seed) → a team per (…, episode); SSPG with every team."""
+    rows = []
+    for m in counts:
+        cases = [("sspg", "paper", None), ("mf_lstm_dqn", "paper", None)]
+        cases += [("mf_lstm_dqn", "paper", n) for n in sources if n != m]
+        for method, mode, n in cases:
+            for seed in range(seeds):
+                for episode in range(2):
+                    base = 100.0 + 2 * m if method == "sspg" else objective(n, m, seed)
+                    value = base + RNG.normal(0, 0.3)
+                    rows.append(
+                        dict(
+                            method=method,
+                            obs_mode=mode,
+                            n_robots=m,
+                            train_robots=n
+                            if n is not None
+                            else (m if m in sources and method != "sspg" else np.nan),
+                            budget_pct=40.0,
+                            budget_moves=361 * 4 // (10 * m),
+                            seed=seed,
+                            episode=episode,
+                            robot=0,
+                            objective=value,
+                            team_return=value,
+                            upper_bound=500.0,
+                            train_episodes=1500 if method == "mf_lstm_dqn" else None,
+                        )
+                    )
+    return pd.DataFrame(rows)
+
+
+def test_transfer_tests_a_moved_policy_against_one_trained_there_both_ways():
+    from suite.study.claims import transfer_teams
+    from suite.study.figures import ratios_to_baseline
+
+    def objective(cost):
+        return lambda n, m, seed: (80.0 + 2 * m + seed) * (1.0 if n is None else 1.0 - cost)
+
+    records = check_claim("transfer", _transfer_rows(objective(0.1)))
+    _check_records(records)
+    label = "[beyond the paper] MF-LSTM-DQN (paper input) trained with 3 robots earns less with"
+    assert _verdicts(records, label + " 2 robots than one trained with 2") == ["confirmed"]
+    assert _verdicts(records, label + " 7 robots than one trained with 7") == ["confirmed"]
+    assert not [
+        r for r in records if "trained with 3 robots earns less with 3 robots" in r["claim"]
+    ]
+    every = "MF-LSTM-DQN (paper input) trained with 5 robots earns less at every other robot count"
+    assert _verdicts(records, every) == ["confirmed"]
+    r = next(r for r in records if r["claim"].startswith(label + " 7"))
+    assert r["detail"]["ratio"] == pytest.approx(0.9, abs=0.01) and r["detail"]["train_robots"] == 3
+    free = check_claim("transfer", _transfer_rows(objective(-0.1)))  # moved does better
+    assert _verdicts(free, every) == ["refuted"]
+    # the heat map's ratios: moved over SSPG with the same team, seed by seed
+    table = ratios_to_baseline(
+        transfer_teams(_transfer_rows(objective(0.1))), ["scenario", "n_robots"], ("train_robots",)
+    )
+    cell = table[
+        (table["label"] != "SSPG") & (table["train_robots"] == 3) & (table["n_robots"] == 7)
+    ]
+    want = np.mean([(80 + 14 + s) * 0.9 / (100 + 14) for s in range(5)])
+    assert cell["ratio"].item() == pytest.approx(want, abs=0.01)

@@ -72,6 +72,7 @@ def test_every_shipped_study_expands_at_both_scales():
         "regression",
         "sensitivity",
         "ablation",
+        "transfer",
     } <= set(names)
     for name in names:
         spec = load_spec(name)
@@ -532,6 +533,7 @@ def test_all_runs_the_record_in_figure_order_and_leaves_side_studies_out(tmp_pat
         "distribution",
         "ablation",  # no paper figure: after those that have one, by name
         "sensitivity",
+        "transfer",
     ]
     body = 'kind = "evaluate"\ncheck = "objectives"\n[world]\nheight = 4\nwidth = 4\n'
     (tmp_path / "b.toml").write_text('figure = "Fig. 3"\n' + body)
@@ -546,3 +548,50 @@ def test_all_runs_the_record_in_figure_order_and_leaves_side_studies_out(tmp_pat
         (tmp_path / "bad.toml").write_text(f"deviations = {bad}\n" + body)
         with pytest.raises(ValueError, match="deviations must be a list of non-empty strings"):
             load_spec("bad", tmp_path)
+
+
+def test_transfer_from_evaluates_a_learner_at_every_other_team_size(tmp_path):
+    robots = "seeds = 2\nepisodes = 2\nrobots = [2, 3]\ntransfer_from = [3]\n"
+    body = LEARNING.replace('obs_mode = ["paper", "local"]', 'obs_mode = ["paper"]').replace(
+        "seeds = 2\nepisodes = 1\n", robots
+    )
+    folder = tmp_path / "studies"
+    folder.mkdir()
+    (folder / "move.toml").write_text(body)
+    spec = load_spec("move", folder)
+    cells = expand(spec, quick=True)
+    learners = [c for c in cells if c["method"] == "mf_lstm_dqn"]
+    assert {c["world"]["n_robots"]: c.get("transfer_to") for c in learners} == {2: None, 3: [2]}
+    (tmp_path / "plain").mkdir()
+    (tmp_path / "plain" / "move.toml").write_text(body.replace("transfer_from = [3]\n", ""))
+    plain = {cell_key(c) for c in expand(load_spec("move", tmp_path / "plain"), quick=True)}
+    # the same cells as without transfer_from, the moved learners' with their transfer_to
+    unmoved = [{k: v for k, v in c.items() if k != "transfer_to"} for c in cells]
+    assert plain == {cell_key(c) for c in unmoved}
+    out = run_study(
+        "move", quick=True, results_dir=tmp_path / "r", reports_dir=None, progress=False, spec=spec
+    )
+    rows = pd.read_csv(out / "rows.csv.gz")
+    learned = rows[rows["method"] == "mf_lstm_dqn"]
+    pairs = learned.groupby(["train_robots", "n_robots"], dropna=False).size()
+    # trained with 3: evaluated with 3 and with 2 (2 seeds × 2 episodes × robots); trained with 2: not moved
+    assert pairs[(3.0, 3)] == 2 * 2 * 3 and pairs[(3.0, 2)] == 2 * 2 * 2
+    assert learned.loc[learned["n_robots"] == 2, "train_robots"].isna().sum() == 2 * 2 * 2
+    moved = learned[(learned["train_robots"] == 3) & (learned["n_robots"] == 2)]
+    assert (moved["budget_moves"] == EnvConfig(**{**spec.world, "n_robots": 2}).budget_moves).all()
+    assert (rows["objective"] <= rows["upper_bound"] + 1e-9).all()
+    # --dry-run counts the moved policy's evaluations too
+    from suite.study.dryrun import cell_cost, load_rates
+
+    rates = load_rates(tmp_path / "none")
+    mover = next(c for c in learners if "transfer_to" in c)
+    still = {k: v for k, v in mover.items() if k != "transfer_to"}
+    there = EnvConfig(**{**spec.world, "n_robots": 2})
+    extra = cell_cost(mover, rates).eval_steps - cell_cost(still, rates).eval_steps
+    assert extra == mover["episodes"] * 2 * there.budget_moves
+    (folder / "bad.toml").write_text(body.replace("transfer_from = [3]", "transfer_from = [4]"))
+    with pytest.raises(
+        ValueError,
+        match=r"transfer_from must be a list of robot counts of the sweep's robots \[2, 3\], got 4",
+    ):
+        load_spec("bad", folder)

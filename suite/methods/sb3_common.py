@@ -260,6 +260,17 @@ class SB3Learner(Method):
         entries."""
         return {}
 
+    def moved_to(self, config: EnvConfig) -> SB3Learner:
+        """This trained policy acting in ``config``, another world of the same input (another
+        team size, say: the transfer study); its observation must have the training's shape."""
+        return type(self)(
+            config,
+            model=self.model,
+            meanfield=self.meanfield,
+            deterministic=self.deterministic,
+            info=self.info,
+        )
+
     def at_checkpoint(self, point: int) -> SB3Learner:
         """This run's policy as it was at checkpoint ``point`` (one of ``train``'s
         ``checkpoints``, in the budget's unit)."""

@@ -73,7 +73,23 @@ def _evaluate_cell(cell: dict[str, Any], config: EnvConfig) -> pd.DataFrame:
             **({"variant": cell["variant"]} if "variant" in cell else {}),
         }
         frames.append(evaluate(config, acting, int(cell["episodes"]), seed, extra=extra))
-    return _with_bounds(pd.concat(frames, ignore_index=True), config)
+    rows = _with_bounds(pd.concat(frames, ignore_index=True), config)
+    moved = []
+    for m in cell.get("transfer_to", []):  # the trained policy with other team sizes
+        there = config.replace(n_robots=int(m))
+        extra = {
+            "train_episodes": budget.value if budget.unit == "episodes" else None,
+            "train_timesteps": budget.to_robot_steps(config),
+            "train_seconds": seconds,
+            "train_robots": config.n_robots,
+            **({"variant": cell["variant"]} if "variant" in cell else {}),
+        }
+        found = evaluate(there, policy.moved_to(there), int(cell["episodes"]), seed, extra=extra)
+        moved.append(_with_bounds(found, there))
+    if moved:
+        rows["train_robots"] = config.n_robots
+        rows = pd.concat([rows, *moved], ignore_index=True)
+    return rows
 
 
 def _with_bounds(rows: pd.DataFrame, config: EnvConfig) -> pd.DataFrame:

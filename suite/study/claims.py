@@ -95,6 +95,7 @@ def check_claim(kind: str, rows: pd.DataFrame) -> list[dict[str, Any]]:
         "objectives": _objectives,
         "sensitivity": _sensitivity,
         "ablation": _ablation,
+        "transfer": _transfer,
     }
     if kind not in checks:
         raise ValueError(f"check must be one of {tuple(checks)}, got {kind!r}")
@@ -575,6 +576,89 @@ def _ablation(rows: pd.DataFrame) -> list[dict[str, Any]]:
                             else "inconclusive",
                             input=mode,
                             variant=variant,
+                            refuted_settings=verdicts.count("refuted"),
+                            inconclusive_settings=verdicts.count("inconclusive"),
+                        )
+                    )
+    return out
+
+
+# ------------------------------------------------------------------------ beyond: transfer
+def transfer_teams(rows: pd.DataFrame) -> pd.DataFrame:
+    """``team_table`` with ``train_robots``, the team size a learner was trained with (its own
+    robot count where it was not moved, and for the heuristics)."""
+    trained = rows["train_robots"] if "train_robots" in rows else pd.Series(np.nan, rows.index)
+    return team_table(rows.assign(train_robots=trained.fillna(rows["n_robots"])), ("train_robots",))
+
+
+def _transfer(rows: pd.DataFrame) -> list[dict[str, Any]]:
+    """Each learner trained with n robots and evaluated with m ≠ n against the same learner
+    trained with m, per scenario: "the move costs reward", the difference of the seed means
+    (trained with m − moved from n) with its Welch interval and the probability that a seed
+    trained with m beats a moved seed; then whether it holds at every m, per n."""
+    teams = transfer_teams(rows)
+    out: list[dict[str, Any]] = []
+    for method in [m for m in dict.fromkeys(teams["method"]) if learns(m)]:
+        ours = teams[teams["method"] == method]
+        for mode in input_modes(ours):
+            mine = ours[ours["obs_mode"] == mode]
+            label = label_of(method, mode)
+            moved_from = mine.loc[mine["train_robots"] != mine["n_robots"], "train_robots"]
+            for n in sorted(int(v) for v in moved_from.unique()):
+                verdicts = []
+                for (scenario, m), group in mine.groupby(["scenario", "n_robots"]):
+                    if m == n:
+                        continue
+                    native = _per_seed(group[group["train_robots"] == m]).to_numpy()
+                    moved = _per_seed(group[group["train_robots"] == n]).to_numpy()
+                    if not len(native) or not len(moved):
+                        continue
+                    d, lo, hi = diff_ci(native, moved)
+                    p, plo, phi = probability_of_improvement(native, moved)
+                    verdicts.append(verdict_of(lo, hi, 0.0))
+                    out.append(
+                        record(
+                            f"{BEYOND_PREFIX}{label} trained with {n} robots earns less with {m} "
+                            f"robots than one trained with {m} ({scenario})",
+                            f"mean team objective over seeds, trained with {m} − trained with {n} "
+                            "(nats)",
+                            d,
+                            0.0,
+                            verdicts[-1],
+                            input=mode,
+                            scenario=scenario,
+                            train_robots=n,
+                            n_robots=int(m),
+                            method=float(native.mean()),
+                            baseline=float(moved.mean()),
+                            ratio=float(moved.mean() / native.mean()),
+                            seeds=[len(native), len(moved)],
+                            ci_low=lo,
+                            ci_high=hi,
+                            interval="95% Welch t-interval over seeds",
+                            probability_of_improvement=p,
+                            poi_low=plo,
+                            poi_high=phi,
+                            poi_interval="95% percentile bootstrap over seeds (undercovers at "
+                            "few seeds)",
+                        )
+                    )
+                if verdicts:
+                    wins = verdicts.count("confirmed")
+                    out.append(
+                        record(
+                            f"{BEYOND_PREFIX}{label} trained with {n} robots earns less at every "
+                            "other robot count than one trained there",
+                            "robot counts where the difference's interval lies above 0",
+                            wins,
+                            len(verdicts),
+                            "confirmed"
+                            if wins == len(verdicts)
+                            else "refuted"
+                            if "refuted" in verdicts
+                            else "inconclusive",
+                            input=mode,
+                            train_robots=n,
                             refuted_settings=verdicts.count("refuted"),
                             inconclusive_settings=verdicts.count("inconclusive"),
                         )

@@ -142,6 +142,9 @@ def cell_cost(cell: dict[str, Any], rates: Rates) -> CellCost:
             budget = int(train.get("episodes", train.get("timesteps", 0)))
             stages += sum(int(e) < budget for e in train.get("checkpoints", []))
         eval_steps = stages * int(cell["episodes"]) * per_episode
+        for m in cell.get("transfer_to", []):  # the trained policy with other team sizes
+            there = config.replace(n_robots=int(m))
+            eval_steps += int(cell["episodes"]) * there.n_robots * there.budget_moves
     seconds, missing = 0.0, []
     if train_steps:
         if method in rates.train:

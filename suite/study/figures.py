@@ -80,6 +80,7 @@ def make_figures(check: str, rows: pd.DataFrame, out: Path) -> list[Path]:
         "objectives": _objective_bars,
         "sensitivity": _sensitivity,
         "ablation": _ablation,
+        "transfer": _transfer,
     }[check]
     out.mkdir(parents=True, exist_ok=True)
     pngs = []
@@ -574,11 +575,22 @@ def sensitivity_ratios(teams: pd.DataFrame) -> pd.DataFrame:
     """Per world (lengthscale, grid), robots and method × input: the mean over seeds of each
     seed's mean objective divided by SSPG's in the same world and seed (the same evaluation
     episodes), with the 95% Hall t-interval; and the prior's cond Σ."""
-    keys = ["lengthscale", "height", "width", "prior_cond", "n_robots", "scenario", "seed"]
-    per_seed = teams.groupby([*keys, "label"], dropna=False)["objective"].mean().reset_index()
-    base = per_seed[per_seed["label"] == BASELINE].set_index(keys)["objective"]
+    keys = ["lengthscale", "height", "width", "prior_cond", "n_robots", "scenario"]
+    return ratios_to_baseline(teams, keys)
+
+
+def ratios_to_baseline(
+    teams: pd.DataFrame, world: list[str], extra: tuple[str, ...] = ()
+) -> pd.DataFrame:
+    """Per ``world`` columns (and ``extra``, which the baseline's rows do not split by) and
+    label: the mean over seeds of each seed's mean objective divided by SSPG's in the same
+    world and seed (the same evaluation episodes), with the 95% Hall t-interval."""
+    keys = [*world, "seed"]
+    by = [*world, *extra, "seed", "label"]
+    per_seed = teams.groupby(by, dropna=False)["objective"].mean().reset_index()
+    base = per_seed[per_seed["label"] == BASELINE].groupby(keys)["objective"].mean()
     out = []
-    for key, group in per_seed.groupby([*keys[:-1], "label"], dropna=False):
+    for key, group in per_seed.groupby([*world, *extra, "label"], dropna=False):
         ratios = [
             row.objective / base[tuple(row[k] for k in keys)]
             for _, row in group.iterrows()
@@ -587,7 +599,7 @@ def sensitivity_ratios(teams: pd.DataFrame) -> pd.DataFrame:
         if not ratios:
             continue
         point, low, high = mean_ci(np.asarray(ratios))
-        entry = dict(zip([*keys[:-1], "label"], key))
+        entry = dict(zip([*world, *extra, "label"], key))
         entry.update(ratio=point, ci_low=low, ci_high=high, seeds=len(ratios))
         out.append(entry)
     return pd.DataFrame(out)
@@ -714,3 +726,55 @@ def _ablation(rows: pd.DataFrame) -> Drawn:
     )
     fig.tight_layout()
     return [(fig, "ablation")]
+
+
+# ------------------------------------------------------------------------ beyond: transfer
+def _transfer(rows: pd.DataFrame) -> Drawn:
+    """A heat map per learner × input (and scenario): the rows are the team sizes it was
+    trained with (moved to every other) and, last, "trained there"; the columns the team size
+    it is evaluated with; each value its objective over SSPG's with that team, seed by seed."""
+    from suite.study.claims import transfer_teams
+
+    teams = transfer_teams(rows)
+    table = ratios_to_baseline(teams, ["scenario", "n_robots"], ("train_robots",))
+    table = table[table["label"] != BASELINE]
+    panels = [(lab, sc) for lab in label_order(table["label"]) for sc in _scenario_order(teams)]
+    counts = sorted(int(n) for n in table["n_robots"].unique())
+    width = 0.7 * len(counts) + 3.4
+    fig, axes = plt.subplots(1, len(panels), figsize=(width * len(panels), 4.6), squeeze=False)
+    for ax, (label, scenario) in zip(axes.flat, panels):
+        sub = table[(table["label"] == label) & (table["scenario"] == scenario)]
+        moved = sub[sub["train_robots"] != sub["n_robots"]]
+        sources = sorted(int(n) for n in moved["train_robots"].unique())
+        grid = pd.DataFrame(np.nan, index=[*map(str, sources), "trained there"], columns=counts)
+        for r in sub.itertuples():
+            if int(r.train_robots) == int(r.n_robots):
+                grid.loc["trained there", int(r.n_robots)] = r.ratio
+            if int(r.train_robots) in sources:
+                grid.loc[str(int(r.train_robots)), int(r.n_robots)] = r.ratio
+        spread = max(0.05, float(np.nanmax(np.abs(grid.to_numpy() - 1.0))))
+        sns.heatmap(
+            grid,
+            ax=ax,
+            annot=True,
+            fmt=".2f",
+            annot_kws={"fontsize": 7},
+            cmap="RdBu",
+            center=1.0,
+            vmin=1.0 - spread,
+            vmax=1.0 + spread,
+            cbar_kws={"label": f"team objective / {BASELINE}'s"},
+            linewidths=0.5,
+            linecolor="white",
+        )
+        ax.set_title(f"{label}\n{scenario}", fontsize=9)
+        ax.set_xlabel("robots when evaluated")
+        ax.set_ylabel("robots when trained")
+        ax.tick_params(axis="y", labelrotation=0)
+    fig.suptitle(
+        "Moving a trained policy to another team size (beyond the paper): objective over "
+        f"{BASELINE}'s with the same team, mean over seeds of each seed's ratio",
+        fontsize=10,
+    )
+    fig.tight_layout()
+    return [(fig, "transfer")]

@@ -6,15 +6,17 @@ changed copy of a shipped one), then among the specs shipped with the package (`
 
 A spec names its ``kind`` (how a cell runs), its ``check`` (which claim test of
 ``suite.study.claims`` its rows get), a base ``[world]`` (EnvConfig fields), two scales, ``[paper]``
-and ``[quick]``, each a table of sweep axes (``obs_mode`` a list: the paper's input and ours side
-by side; ``inputs``, a table of learner → list, gives a learner its own inputs instead;
-``lengthscale``, a list of kernel lengthscales, and ``grid``, a list of square grid sides, vary the
-world one at a time around ``[world]``, as ``budget_pct`` and ``budget`` do), and
-``[hyperparameters.METHOD]`` tables of keyword arguments for a learner, and ``[variants.METHOD]``
-tables of named variants of a learner (``NAME = { option = value }``, over its hyperparameters;
-``meanfield = { zeroed = true }`` sets its ``MeanFieldConfig``),
-each trained and evaluated beside the learner itself, its cells and rows carrying ``variant``
-(an ablation). A cell is one run: a full EnvConfig, a
+and ``[quick]``, each a table of sweep axes, ``[hyperparameters.METHOD]`` tables of keyword
+arguments for a learner, and ``[variants.METHOD]`` tables of named variants of a learner
+(``NAME = { option = value }`` over its hyperparameters; ``meanfield = { zeroed = true }`` sets
+its ``MeanFieldConfig``), each trained and evaluated beside the learner itself, its cells and rows
+carrying ``variant`` (an ablation). The sweep axes: ``obs_mode``, a list (the paper's input and
+ours side by side); ``inputs``, a table of learner → list, which gives a learner its own inputs
+instead; ``robots``; ``budget_pct`` and ``budget``; ``lengthscale``, a list of kernel
+lengthscales, and ``grid``, a list of square grid sides, which vary the world one at a time
+around ``[world]``, as ``budget_pct`` and ``budget`` do; and ``transfer_from``, robot counts of
+the sweep whose learners are also evaluated with every other robot count of it (their cells carry
+``transfer_to``, their rows ``train_robots``). A cell is one run: a full EnvConfig, a
 method, its full resolved hyperparameters (learners), a seed and what to do; its key is a hash of
 all of it, so a finished cell is recognised whatever else changes in the sweep, and changing one
 hyperparameter reruns that learner's cells only.
@@ -55,6 +57,7 @@ CHECKS = (
     "objectives",
     "sensitivity",
     "ablation",
+    "transfer",
 )
 TOP_KEYS = {
     "kind",
@@ -85,6 +88,7 @@ SCALE_KEYS = {
     "timed_episodes",
     "lengthscale",
     "grid",
+    "transfer_from",
 }
 #: what a study name may be: it becomes a folder and a file name
 NAME = re.compile(r"[A-Za-z0-9_]+")
@@ -255,6 +259,13 @@ def load_spec(name: str, directory: Path | None = None) -> StudySpec:
                 raise ValueError(
                     f"{path.name}: [{scale}] grid must be a list of integers ≥ 2 (the side of a "
                     f"square grid), got {value!r}"
+                )
+        robots = _as_list(table.get("robots", [world.get("n_robots", EnvConfig().n_robots)]))
+        for value in _as_list(table.get("transfer_from", [])):
+            if isinstance(value, bool) or value not in robots:
+                raise ValueError(
+                    f"{path.name}: [{scale}] transfer_from must be a list of robot counts of the "
+                    f"sweep's robots {robots}, got {value!r}"
                 )
         if "stages" in table:
             learners = [m for m in table.get("methods", []) if METHODS[m].learns]
@@ -512,6 +523,9 @@ def _cells_of(
         if learns:
             hyper = resolved_hyperparameters(spec, method)
             cell["hyperparameters"] = hyper
+            if config.n_robots in _as_list(scale.get("transfer_from", [])):
+                sweep = sorted(int(m) for m in _as_list(scale.get("robots", [config.n_robots])))
+                cell["transfer_to"] = [m for m in sweep if m != config.n_robots]
         cells.append(cell)
         for name, params in spec.variants.get(method, {}).items() if learns else ():
             options = {k: v for k, v in params.items() if k != "meanfield"}

@@ -718,7 +718,9 @@ def _ablation(rows: pd.DataFrame) -> Drawn:
         ax.set_xticks(sorted(shown["n_robots"].unique()))
         ax.set_xlabel("robots")
         ax.set_ylabel("team objective (nats)")
-        ax.legend(fontsize=7, loc="lower right")
+        ax.legend(
+            fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16)
+        )  # below: no band hidden
     fig.suptitle(
         "Ablations of the learner (beyond the paper): each variant trained and evaluated on the "
         f"same worlds and seeds, mean over {int(table['seeds'].max())} seeds, bands: {CI_LABEL}",

@@ -26,8 +26,12 @@ INPUT_NOTE = (
     "Gaussian process at decision time, the paper's point. A learner labelled *(with uncertainty "
     "patches)* also saw 5×5 patches of the posterior standard deviation and of the visited cells "
     "around it: our extension, which hands it the GP's state. Claims about the paper's method are "
-    "judged on the paper-input learner first. Heuristics (RW, SSPG, lawnmower) read no "
-    "observation; SSPG reads the GP itself."
+    "judged on the paper-input learner first. A learner labelled *(with patches and one-step "
+    "gains)* also saw each of its 8 moves' one-step MI gain, and *(with patches and "
+    "SSPG-sequential gains)* the gain after SSPG's moves for the robots before it in the "
+    "timestep (PPO-residual's input): both read the GP at decision time, as SSPG does. "
+    "Heuristics (RW, SSPG, lawnmower) and the rollout planner read no observation; SSPG and "
+    "rollout read the GP itself."
 )
 
 

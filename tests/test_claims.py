@@ -516,6 +516,23 @@ def test_probability_of_improvement_figure_numbers_are_known_where_the_answer_is
 
 
 # ------------------------------------------------------------------- beyond: sensitivity
+def _one_team(method, mode, n, seed, episode, value, **columns):
+    """A synthetic team row of a study beyond the paper (team budget 40%, one robot row)."""
+    return dict(
+        method=method,
+        obs_mode=mode,
+        n_robots=n,
+        budget_pct=40.0,
+        seed=seed,
+        episode=episode,
+        robot=0,
+        objective=value,
+        team_return=value,
+        upper_bound=500.0,
+        **columns,
+    )
+
+
 #: (lengthscale, side) of a one-at-a-time sweep around ℓ = 1 on 19×19
 WORLDS = [(0.5, 19), (1.0, 19), (1.5, 19), (1.0, 10), (1.0, 32)]
 
@@ -537,22 +554,18 @@ def _sensitivity_rows(objective, seeds=5):
                 for episode in range(2):
                     value = objective(method, ell, side, seed) + RNG.normal(0, 0.2)
                     rows.append(
-                        dict(
-                            method=method,
-                            obs_mode=mode,
-                            n_robots=7,
+                        _one_team(
+                            method,
+                            mode,
+                            7,
+                            seed,
+                            episode,
+                            value,
                             lengthscale=ell,
                             height=side,
                             width=side,
                             prior_cond=cond,
-                            budget_pct=40.0,
                             budget_moves=side * side * 4 // 70,
-                            seed=seed,
-                            episode=episode,
-                            robot=0,
-                            objective=value,
-                            team_return=value,
-                            upper_bound=500.0,
                         )
                     )
     return pd.DataFrame(rows)
@@ -619,19 +632,15 @@ def _ablation_rows(objective, seeds=5, robots=(3, 5, 7)):
                     base = 120.0 if method == "sspg" else objective(variant, mode, n, seed)
                     value = base + RNG.normal(0, 0.5)
                     rows.append(
-                        dict(
-                            method=method,
-                            obs_mode=mode,
+                        _one_team(
+                            method,
+                            mode,
+                            n,
+                            seed,
+                            episode,
+                            value,
                             variant=variant,
-                            n_robots=n,
-                            budget_pct=40.0,
                             budget_moves=361 * 4 // (10 * n),
-                            seed=seed,
-                            episode=episode,
-                            robot=0,
-                            objective=value,
-                            team_return=value,
-                            upper_bound=500.0,
                             train_episodes=1500 if method == "mf_lstm_dqn" else None,
                         )
                     )
@@ -688,22 +697,17 @@ def _transfer_rows(objective, seeds=5, counts=(2, 3, 5, 7), sources=(3, 5)):
                 for episode in range(2):
                     base = 100.0 + 2 * m if method == "sspg" else objective(n, m, seed)
                     value = base + RNG.normal(0, 0.3)
+                    native = m if m in sources and method != "sspg" else np.nan
                     rows.append(
-                        dict(
-                            method=method,
-                            obs_mode=mode,
-                            n_robots=m,
-                            train_robots=n
-                            if n is not None
-                            else (m if m in sources and method != "sspg" else np.nan),
-                            budget_pct=40.0,
+                        _one_team(
+                            method,
+                            mode,
+                            m,
+                            seed,
+                            episode,
+                            value,
+                            train_robots=n if n is not None else native,
                             budget_moves=361 * 4 // (10 * m),
-                            seed=seed,
-                            episode=episode,
-                            robot=0,
-                            objective=value,
-                            team_return=value,
-                            upper_bound=500.0,
                             train_episodes=1500 if method == "mf_lstm_dqn" else None,
                         )
                     )

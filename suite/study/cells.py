@@ -62,28 +62,25 @@ def _evaluate_cell(cell: dict[str, Any], config: EnvConfig) -> pd.DataFrame:
         checkpoints=marks,
     )
     seconds = time.perf_counter() - start
-    frames = []
-    for mark in [*marks, None]:  # each kept stage, then the trained policy
-        acting = policy if mark is None else policy.at_checkpoint(mark)
-        point = budget.value if mark is None else mark
-        extra = {
+
+    def trained(point: int) -> dict[str, Any]:  # the columns saying how the policy was trained
+        return {
             "train_episodes": point if budget.unit == "episodes" else None,
             "train_timesteps": budget.to_robot_steps(config, point),
             "train_seconds": seconds,
             **({"variant": cell["variant"]} if "variant" in cell else {}),
         }
+
+    frames = []
+    for mark in [*marks, None]:  # each kept stage, then the trained policy
+        acting = policy if mark is None else policy.at_checkpoint(mark)
+        extra = trained(budget.value if mark is None else mark)
         frames.append(evaluate(config, acting, int(cell["episodes"]), seed, extra=extra))
     rows = _with_bounds(pd.concat(frames, ignore_index=True), config)
     moved = []
     for m in cell.get("transfer_to", []):  # the trained policy with other team sizes
         there = config.replace(n_robots=int(m))
-        extra = {
-            "train_episodes": budget.value if budget.unit == "episodes" else None,
-            "train_timesteps": budget.to_robot_steps(config),
-            "train_seconds": seconds,
-            "train_robots": config.n_robots,
-            **({"variant": cell["variant"]} if "variant" in cell else {}),
-        }
+        extra = {**trained(budget.value), "train_robots": config.n_robots}
         found = evaluate(there, policy.moved_to(there), int(cell["episodes"]), seed, extra=extra)
         moved.append(_with_bounds(found, there))
     if moved:

@@ -339,6 +339,55 @@ BEYOND = ("rollout", "ppo_residual", "ppo_imitation")
 BEYOND_PREFIX = "[beyond the paper] "
 
 
+def _beats(
+    claim: str, statistic: str, ours: np.ndarray, other: np.ndarray, **detail: Any
+) -> dict[str, Any]:
+    """The record of "``ours`` beats ``other``" from two samples of seed means: their
+    difference with its Welch interval (the verdict against 0) and the probability that a seed
+    of ``ours`` beats one of ``other``, with its bootstrap interval; ``detail`` goes first."""
+    d, lo, hi = diff_ci(ours, other)
+    p, plo, phi = probability_of_improvement(ours, other)
+    return record(
+        claim,
+        statistic,
+        d,
+        0.0,
+        verdict_of(lo, hi, 0.0),
+        **detail,
+        seeds=[len(ours), len(other)],
+        ci_low=lo,
+        ci_high=hi,
+        interval="95% Welch t-interval over seeds",
+        probability_of_improvement=p,
+        poi_low=plo,
+        poi_high=phi,
+        poi_interval="95% percentile bootstrap over seeds (undercovers at few seeds)",
+    )
+
+
+def _everywhere(claim: str, statistic: str, verdicts: list[str], **detail: Any) -> dict[str, Any]:
+    """The record of "it holds in every setting" from the settings' verdicts: confirmed when
+    all are, refuted when any is."""
+    wins = verdicts.count("confirmed")
+    verdict = (
+        "confirmed"
+        if wins == len(verdicts)
+        else "refuted"
+        if "refuted" in verdicts
+        else "inconclusive"
+    )
+    return record(
+        claim,
+        statistic,
+        wins,
+        len(verdicts),
+        verdict,
+        **detail,
+        refuted_settings=verdicts.count("refuted"),
+        inconclusive_settings=verdicts.count("inconclusive"),
+    )
+
+
 def _outperforms(
     teams: pd.DataFrame,
     method: str,
@@ -355,7 +404,6 @@ def _outperforms(
     prefix = BEYOND_PREFIX if method in BEYOND else ""
     name = label_of(method)
     out: list[dict[str, Any]] = []
-    settings = []
     for (scenario, n), group in teams.groupby(["scenario", "n_robots"]):
         ours = group[group["method"] == method]
         if mode is not None:
@@ -363,55 +411,30 @@ def _outperforms(
         mine, base = _per_seed(ours), _per_seed(group[group["method"] == baseline])
         if n <= more_than or mine.empty or base.empty:
             continue
-        d, lo, hi = diff_ci(mine.to_numpy(), base.to_numpy())
-        p, plo, phi = probability_of_improvement(mine.to_numpy(), base.to_numpy())
-        verdict = verdict_of(lo, hi, 0.0)
-        settings.append(verdict)
         out.append(
-            record(
+            _beats(
                 f"{prefix}{label} outperforms {label_of(baseline)} ({scenario}, {n} robots)",
                 f"mean team objective over seeds, {name} − {label_of(baseline)} (nats)",
-                d,
-                0.0,
-                verdict,
+                mine.to_numpy(),
+                base.to_numpy(),
                 input=mode,
                 scenario=scenario,
                 n_robots=int(n),
                 method=float(mine.mean()),
                 baseline=float(base.mean()),
                 ratio=float(mine.mean() / base.mean()),
-                seeds=[len(mine), len(base)],
-                ci_low=lo,
-                ci_high=hi,
-                interval="95% Welch t-interval over seeds",
-                probability_of_improvement=p,
-                poi_low=plo,
-                poi_high=phi,
-                poi_interval="95% percentile bootstrap over seeds (undercovers at few seeds)",
                 **(world(group) if world is not None else {}),
             )
         )
-    if settings:
-        wins = sum(v == "confirmed" for v in settings)
-        verdict = (
-            "confirmed"
-            if wins == len(settings)
-            else "refuted"
-            if "refuted" in settings
-            else "inconclusive"
-        )
+    if out:
         where = "for more than three robots, " if more_than == 3 else ""
         out.append(
-            record(
+            _everywhere(
                 f"{prefix}{label} outperforms {label_of(baseline)} {where}in every setting",
                 f"settings (scenario × robots > {more_than}) where the difference's interval lies "
                 "above 0",
-                wins,
-                len(settings),
-                verdict,
+                [r["verdict"] for r in out],
                 input=mode,
-                refuted_settings=settings.count("refuted"),
-                inconclusive_settings=settings.count("inconclusive"),
             )
         )
     return out
@@ -526,60 +549,39 @@ def _ablation(rows: pd.DataFrame) -> list[dict[str, Any]]:
                 text = ABLATION_CLAIMS.get(
                     variant, "{label} outperforms its variant " + variant.replace("_", " ")
                 ).format(label=label)
-                verdicts = []
+                settings = []
                 for (scenario, n), group in mine.groupby(["scenario", "n_robots"]):
                     full = _per_seed(group[group["variant"].isna()]).to_numpy()
                     other = _per_seed(group[group["variant"] == variant]).to_numpy()
                     if not len(full) or not len(other):
                         continue
-                    d, lo, hi = diff_ci(full, other)
-                    p, plo, phi = probability_of_improvement(full, other)
-                    verdicts.append(verdict_of(lo, hi, 0.0))
-                    out.append(
-                        record(
+                    settings.append(
+                        _beats(
                             f"{BEYOND_PREFIX}{text} ({scenario}, {n} robots)",
                             f"mean team objective over seeds, {label_of(method)} − its variant "
                             f"{variant} (nats)",
-                            d,
-                            0.0,
-                            verdicts[-1],
+                            full,
+                            other,
                             input=mode,
                             variant=variant,
                             scenario=scenario,
                             n_robots=int(n),
                             method=float(full.mean()),
                             variant_mean=float(other.mean()),
-                            seeds=[len(full), len(other)],
-                            ci_low=lo,
-                            ci_high=hi,
-                            interval="95% Welch t-interval over seeds",
-                            probability_of_improvement=p,
-                            poi_low=plo,
-                            poi_high=phi,
-                            poi_interval="95% percentile bootstrap over seeds (undercovers at "
-                            "few seeds)",
                         )
                     )
-                if verdicts:
-                    wins = verdicts.count("confirmed")
-                    out.append(
-                        record(
+                if settings:
+                    settings.append(
+                        _everywhere(
                             f"{BEYOND_PREFIX}{text} in every setting",
                             "settings (scenario × robots) where the difference's interval lies "
                             "above 0",
-                            wins,
-                            len(verdicts),
-                            "confirmed"
-                            if wins == len(verdicts)
-                            else "refuted"
-                            if "refuted" in verdicts
-                            else "inconclusive",
+                            [r["verdict"] for r in settings],
                             input=mode,
                             variant=variant,
-                            refuted_settings=verdicts.count("refuted"),
-                            inconclusive_settings=verdicts.count("inconclusive"),
                         )
                     )
+                out += settings
     return out
 
 
@@ -605,7 +607,7 @@ def _transfer(rows: pd.DataFrame) -> list[dict[str, Any]]:
             label = label_of(method, mode)
             moved_from = mine.loc[mine["train_robots"] != mine["n_robots"], "train_robots"]
             for n in sorted(int(v) for v in moved_from.unique()):
-                verdicts = []
+                settings = []
                 for (scenario, m), group in mine.groupby(["scenario", "n_robots"]):
                     if m == n:
                         continue
@@ -613,18 +615,14 @@ def _transfer(rows: pd.DataFrame) -> list[dict[str, Any]]:
                     moved = _per_seed(group[group["train_robots"] == n]).to_numpy()
                     if not len(native) or not len(moved):
                         continue
-                    d, lo, hi = diff_ci(native, moved)
-                    p, plo, phi = probability_of_improvement(native, moved)
-                    verdicts.append(verdict_of(lo, hi, 0.0))
-                    out.append(
-                        record(
+                    settings.append(
+                        _beats(
                             f"{BEYOND_PREFIX}{label} trained with {n} robots earns less with {m} "
                             f"robots than one trained with {m} ({scenario})",
                             f"mean team objective over seeds, trained with {m} − trained with {n} "
                             "(nats)",
-                            d,
-                            0.0,
-                            verdicts[-1],
+                            native,
+                            moved,
                             input=mode,
                             scenario=scenario,
                             train_robots=n,
@@ -632,37 +630,20 @@ def _transfer(rows: pd.DataFrame) -> list[dict[str, Any]]:
                             trained_there=float(native.mean()),
                             moved=float(moved.mean()),
                             ratio=float(moved.mean() / native.mean()),
-                            seeds=[len(native), len(moved)],
-                            ci_low=lo,
-                            ci_high=hi,
-                            interval="95% Welch t-interval over seeds",
-                            probability_of_improvement=p,
-                            poi_low=plo,
-                            poi_high=phi,
-                            poi_interval="95% percentile bootstrap over seeds (undercovers at "
-                            "few seeds)",
                         )
                     )
-                if verdicts:
-                    wins = verdicts.count("confirmed")
-                    out.append(
-                        record(
+                if settings:
+                    settings.append(
+                        _everywhere(
                             f"{BEYOND_PREFIX}{label} trained with {n} robots earns less at every "
                             "other robot count than one trained there",
                             "robot counts where the difference's interval lies above 0",
-                            wins,
-                            len(verdicts),
-                            "confirmed"
-                            if wins == len(verdicts)
-                            else "refuted"
-                            if "refuted" in verdicts
-                            else "inconclusive",
+                            [r["verdict"] for r in settings],
                             input=mode,
                             train_robots=n,
-                            refuted_settings=verdicts.count("refuted"),
-                            inconclusive_settings=verdicts.count("inconclusive"),
                         )
                     )
+                out += settings
     return out
 
 

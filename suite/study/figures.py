@@ -685,8 +685,10 @@ def _ablation(rows: pd.DataFrame) -> Drawn:
     robots for the learner, each of its variants and the heuristics; the learner in its own
     style, its variants in colours and markers of their own (the same in every panel)."""
     teams = team_table(rows)
-    table = seed_table(teams, ["label", "method", "obs_mode", "scenario", "n_robots"])
-    variants = list(dict.fromkeys(teams["variant"].dropna())) if "variant" in teams else []
+    if "variant" not in teams:
+        teams = teams.assign(variant=None)
+    table = seed_table(teams, ["label", "method", "obs_mode", "variant", "scenario", "n_robots"])
+    variants = list(dict.fromkeys(teams["variant"].dropna()))
     # the learner's own colour is the first of "colorblind": its variants take the others
     palette = (sns.color_palette("colorblind", 10)[1:] * 2)[: max(len(variants), 1)]
     markers = ["s", "^", "D", "v", "P", "X", "*", "h"]
@@ -700,10 +702,8 @@ def _ablation(rows: pd.DataFrame) -> Drawn:
         shown = sub[(sub["obs_mode"] == mode) | sub["obs_mode"].isna()]
         for label in label_order(shown["label"]):
             group = shown[shown["label"] == label].sort_values("n_robots")
-            variant = next(
-                (v for v in variants if label.endswith(", " + v.replace("_", " "))), None
-            )
-            if variant is None:
+            variant = group["variant"].iloc[0]
+            if pd.isna(variant):
                 kw = style_of(label).line()
                 colour = kw["color"]
             else:
@@ -718,9 +718,7 @@ def _ablation(rows: pd.DataFrame) -> Drawn:
         ax.set_xticks(sorted(shown["n_robots"].unique()))
         ax.set_xlabel("robots")
         ax.set_ylabel("team objective (nats)")
-        ax.legend(
-            fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16)
-        )  # below: no band hidden
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.22))  # hides no band
     fig.suptitle(
         "Ablations of the learner (beyond the paper): each variant trained and evaluated on the "
         f"same worlds and seeds, mean over {int(table['seeds'].max())} seeds, bands: {CI_LABEL}",

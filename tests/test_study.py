@@ -595,3 +595,33 @@ def test_transfer_from_evaluates_a_learner_at_every_other_team_size(tmp_path):
         match=r"transfer_from must be a list of robot counts of the sweep's robots \[2, 3\], got 4",
     ):
         load_spec("bad", folder)
+
+
+def test_dry_run_scales_the_planner_rate_by_robots_moves_and_grid_cells(tmp_path):
+    """A rollout decision completes the episode for the team over the grid: from a bench world of
+    10 robots × 14 moves × 361 cells at 64 decisions/s, a world with 7 × 21 × 361 runs at
+    64 · 140/147 and one of 7 × 59 × 1024 at 64 · 140·361/(413·1024); SSPG keeps its bench rate."""
+    from suite.study.dryrun import load_rates
+
+    bench = tmp_path / "bench"
+    bench.mkdir()
+    (bench / "env.csv").write_text(
+        "benchmark,height,width,n_robots,budget_moves,fast_per_s\n"
+        "rollout_decisions,19,19,10,14,64\nsspg_decisions,19,19,10,14,6000\n"
+    )
+    rates = load_rates(tmp_path)
+    same = EnvConfig(height=19, width=19, n_robots=10, budget_pct=40.0)
+    assert same.budget_moves == 14 and rates.env_rate(same, "planner")[0] == pytest.approx(64)
+    seven = same.replace(n_robots=7)
+    assert seven.budget_moves == 21
+    assert rates.env_rate(seven, "planner")[0] == pytest.approx(64 * 140 / 147)
+    large = seven.replace(height=32, width=32)
+    assert large.budget_moves == 59
+    expected = 64 * 140 * 361 / (7 * 59 * 1024)
+    assert rates.env_rate(large, "planner") == (pytest.approx(expected), (19, 19, 10))
+    assert rates.env_rate(large, "sspg")[0] == pytest.approx(6000)  # not scaled
+    # a bench file without budget_moves: the nearest world's rate as it is
+    (bench / "env.csv").write_text(
+        "benchmark,height,width,n_robots,fast_per_s\nrollout_decisions,19,19,10,64\n"
+    )
+    assert load_rates(tmp_path).env_rate(large, "planner")[0] == pytest.approx(64)

@@ -16,7 +16,13 @@ shipped with the package (``suite/data/bench/``):
 - evaluating: the cell's evaluation robot-steps (episodes × robots × moves, once per evaluated
   checkpoint) at ``env.csv``'s random-rollout rate, at its SSPG-decision rate for SSPG, or at its
   rollout-decision rate for the rollout planner, taken from the bench world nearest the cell's (by
-  grid cells and robots).
+  grid cells and robots). A rollout decision completes the episode for the whole team over the
+  whole grid, so its cost grows with robots × moves per robot × grid cells: the planner's rate is
+  scaled from its bench world to the cell's world by that product (an episode has robots × moves
+  decisions, so its time grows with the product's square over robots × moves, times the cells;
+  measured on one core, 7 robots, budget 40%: 7.7, 36 and 156 s an episode at 19×19, 25×25 and
+  32×32, where the scaling predicts 39 and 172 s from the first). Its ``horizon`` and ``width``
+  options are not modelled (read it as full rollout).
 
 The rates are taken as constant per robot-step (a larger grid or team costs more per step than its
 bench world; ``scaling.csv`` shows a fixed cost per episode that makes small teams dearer). Not
@@ -64,6 +70,8 @@ class Rates:
     train: dict[str, float] = field(default_factory=dict)
     #: bench worlds of env.csv: (height, width, robots) → {"rollout": .., "sspg": .., "planner": ..}
     env: dict[tuple[int, int, int], dict[str, float]] = field(default_factory=dict)
+    #: bench world → its moves per robot (env.csv's budget_moves)
+    moves: dict[tuple[int, int, int], int] = field(default_factory=dict)
     #: file name → the path it was read from
     sources: dict[str, Path] = field(default_factory=dict)
 
@@ -79,7 +87,11 @@ class Rates:
             return abs(math.log(w[0] * w[1] / cells)) + abs(math.log(w[2] / robots))
 
         world = min(worlds, key=distance)
-        return self.env[world][what], world
+        rate = self.env[world][what]
+        if what == "planner" and world in self.moves:  # see the module's docstring
+            work = config.n_robots * config.budget_moves * cells
+            rate *= world[2] * self.moves[world] * world[0] * world[1] / work
+        return rate, world
 
 
 def load_rates(results_dir: str | os.PathLike) -> Rates:
@@ -103,6 +115,8 @@ def load_rates(results_dir: str | os.PathLike) -> Rates:
             if row.get("benchmark") in names:
                 world = (int(row["height"]), int(row["width"]), int(row["n_robots"]))
                 rates.env.setdefault(world, {})[names[row["benchmark"]]] = float(row["fast_per_s"])
+                if row.get("budget_moves"):
+                    rates.moves[world] = int(float(row["budget_moves"]))
     return rates
 
 

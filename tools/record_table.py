@@ -60,34 +60,58 @@ def provenance(results: Path) -> str:
     )
 
 
+def _summaries(claims: list[dict]) -> list[dict]:
+    """The claims that sum up settings ("... in every setting", "... at every other robot
+    count"): those whose detail counts the settings' verdicts."""
+    return [c for c in claims if "refuted_settings" in c.get("detail", {})]
+
+
+def _value(claim: dict) -> str:
+    """A claim's value and interval; for a summary, how its settings came out."""
+    detail = claim.get("detail", {})
+    if "refuted_settings" in detail:
+        return (
+            f"{claim['value']:,} of {claim['threshold']:,} settings confirmed, "
+            f"{detail['refuted_settings']:,} refuted, {detail['inconclusive_settings']:,} "
+            "inconclusive"
+        )
+    interval = (
+        f" [{_num(detail['ci_low'])}, {_num(detail['ci_high'])}]"
+        if "ci_low" in detail and "ci_high" in detail
+        else ""
+    )
+    return f"{_num(claim['value'])}{interval}"
+
+
 def tables(results: Path) -> str:
     """The two markdown tables: the claims with their verdicts, then each study's cost; then
-    which code made them."""
+    which code made them. A study of a paper figure shows every claim; a study beyond the paper
+    (no figure) shows its summary claims only, each with how its settings came out (every
+    setting's claim is in its ``claims.json`` and report)."""
     claims_rows, cost_rows = [], []
     for name in record_studies():
         spec = load_spec(name)
+        figure = spec.figure or "beyond the paper"
         folder = results / name
         command = f"`python -m suite.study {name} --workers 2`"
         if not (folder / "claims.json").is_file():
             cells = folder / "cells"
             done = len(list(cells.glob("*.json"))) if cells.is_dir() else 0
             cost_rows.append(
-                f"| {spec.figure} `{name}` | not finished: {done} cells stored | | {command} |"
+                f"| {figure} `{name}` | not finished: {done} cells stored | | {command} |"
             )
             continue
         meta = json.loads((folder / "meta.json").read_text())
         workers = meta["workers"]
         command = f"`python -m suite.study {name} --workers {workers}`"
-        for i, claim in enumerate(json.loads((folder / "claims.json").read_text())):
-            detail = claim.get("detail", {})
-            interval = (
-                f" [{_num(detail['ci_low'])}, {_num(detail['ci_high'])}]"
-                if "ci_low" in detail and "ci_high" in detail
-                else ""
-            )
+        claims = json.loads((folder / "claims.json").read_text())
+        if not spec.figure:
+            claims = _summaries(claims)
+        for i, claim in enumerate(claims):
+            first = f"{figure} `{name}`" if not spec.figure else spec.figure
             claims_rows.append(
-                f"| {spec.figure if i == 0 else ''} | {spec.claim if i == 0 else ''} | "
-                f"{claim['claim']} (*{claim['statistic']}*) | {_num(claim['value'])}{interval} | "
+                f"| {first if i == 0 else ''} | {spec.claim if i == 0 else ''} | "
+                f"{claim['claim']} (*{claim['statistic']}*) | {_value(claim)} | "
                 f"{_num(claim['threshold'])} | {VERDICT_MARK.get(claim['verdict'], claim['verdict'])} |"
             )
         plural = "s" if workers != 1 else ""
@@ -98,7 +122,7 @@ def tables(results: Path) -> str:
                 f"({workers} worker{plural}; made in several resumed runs, the last "
                 f"{_duration(meta['wall_seconds_this_run'])} for {meta['cells_run_now']:,} cells)"
             )
-        cost_rows.append(f"| {spec.figure} `{name}` | {wall} | {meta['cells']:,} | {command} |")
+        cost_rows.append(f"| {figure} `{name}` | {wall} | {meta['cells']:,} | {command} |")
     return "\n".join(
         [
             "| figure | the paper says | claim tested | the suite finds: value [95% interval] "

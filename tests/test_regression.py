@@ -71,7 +71,7 @@ def test_heuristics_reproduce_the_baseline_exactly(first, baseline):
 def test_learners_reach_their_floor(first, baseline):
     now = baseline_from_rows(first)
     assert set(now["learners"]) == set(baseline["learners"])
-    assert len(baseline["learners"]) == 10  # five learners × two inputs
+    assert len(baseline["learners"]) == 13  # six learners × two inputs, PPO-residual on its own
     rw = sum(baseline["heuristics"]["rw"].values()) / len(baseline["heuristics"]["rw"])
     for key, record in baseline["learners"].items():
         assert record["seeds"] >= 5

@@ -1,0 +1,104 @@
+"""``tools/move_remake.py`` moves a remake over the record only when every study is finished there
+by one code version, this checkout's; on a synthetic tree, both ways."""
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+from suite.study.spec import record_studies
+
+ROOT = Path(__file__).resolve().parents[1]
+PRINT = "0123456789abcdef"
+
+
+def _tool():
+    spec = importlib.util.spec_from_file_location("move_remake", ROOT / "tools" / "move_remake.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _tree(root: Path, fingerprint=PRINT, skip=(), dirty=False):
+    """An old record and a remake of every study (but ``skip``), each with one marked file."""
+    for name in record_studies():
+        old = root / "results" / name
+        (old / "cells").mkdir(parents=True)
+        (old / "cells" / "old.json").write_text("{}")
+        (root / "reports" / f"{name}.html").parent.mkdir(exist_ok=True)
+        (root / "reports" / f"{name}.html").write_text("old")
+        new = root / "remake" / "results" / name
+        (new / "cells").mkdir(parents=True)
+        (new / "cells" / "new.json").write_text("{}")
+        if name in skip:
+            continue
+        meta = {"scale": "paper", "git_dirty": dirty, "code_fingerprint": fingerprint}
+        (new / "meta.json").write_text(json.dumps(meta))
+        (new / "claims.json").write_text("[]")
+        (root / "remake" / "reports").mkdir(exist_ok=True)
+        for suffix in (".ipynb", ".html"):
+            (root / "remake" / "reports" / f"{name}{suffix}").write_text("new")
+    for folder in ("results/bench", "remake/results/bench", "results/beyond"):
+        (root / folder).mkdir(parents=True, exist_ok=True)
+    for file in _tool().BENCH:
+        (root / "results" / "bench" / file).write_text("old")
+        (root / "remake" / "results" / "bench" / file).write_text("new")
+    (root / "results" / "beyond" / "kept.csv.gz").write_text("kept")
+
+
+def test_a_finished_remake_replaces_the_record_and_keeps_what_it_does_not_make(tmp_path):
+    tool = _tool()
+    _tree(tmp_path)
+    assert tool.problems(tmp_path, PRINT) == []
+    tool.apply(tmp_path, PRINT)
+    assert not (tmp_path / "remake").exists()
+    for name in record_studies():
+        cells = {p.name for p in (tmp_path / "results" / name / "cells").iterdir()}
+        assert cells == {"new.json"}, "the old study's cells must go with it"
+        assert (tmp_path / "reports" / f"{name}.html").read_text() == "new"
+        assert (tmp_path / "reports" / f"{name}.ipynb").read_text() == "new"
+    assert (tmp_path / "results" / "bench" / "env.csv").read_text() == "new"
+    assert (tmp_path / "results" / "beyond" / "kept.csv.gz").read_text() == "kept"
+
+
+@pytest.mark.parametrize(
+    "tree, reason",
+    [
+        (dict(skip=("comparison",)), "comparison: not finished (1 cells stored"),
+        (dict(fingerprint="fedcba9876543210"), "this checkout's suite/ is 0123456789abcdef"),
+        (dict(dirty=True), "uncommitted changes"),
+    ],
+    ids=["unfinished", "other-code", "dirty"],
+)
+def test_an_unready_remake_is_refused_and_nothing_changes(tmp_path, tree, reason):
+    tool = _tool()
+    _tree(tmp_path, **tree)
+    before = sorted((p.relative_to(tmp_path), p.read_bytes()) for p in tmp_path.rglob("*.*"))
+    assert any(reason in p for p in tool.problems(tmp_path, PRINT)), tool.problems(tmp_path, PRINT)
+    with pytest.raises(SystemExit, match="cannot move yet"):
+        tool.apply(tmp_path, PRINT)
+    after = sorted((p.relative_to(tmp_path), p.read_bytes()) for p in tmp_path.rglob("*.*"))
+    assert after == before
+
+
+def test_mixed_code_versions_are_refused(tmp_path):
+    tool = _tool()
+    _tree(tmp_path)
+    name = record_studies()[0]
+    meta = tmp_path / "remake" / "results" / name / "meta.json"
+    meta.write_text(json.dumps({**json.loads(meta.read_text()), "code_fingerprint": "x" * 16}))
+    assert any("several code versions" in p for p in tool.problems(tmp_path, PRINT))
+
+
+def test_the_committed_remake_reports_what_it_lacks():
+    """On this checkout: the remake in progress is not ready, or ready by this code."""
+    from suite.study.store import code_fingerprint
+
+    found = _tool().problems(ROOT, code_fingerprint())
+    if (ROOT / "remake").is_dir():
+        finished = [
+            n for n in record_studies() if (ROOT / "remake/results" / n / "claims.json").is_file()
+        ]
+        unfinished = set(record_studies()) - set(finished)
+        assert {p.split(":")[0] for p in found if "not finished" in p} == unfinished

@@ -1,0 +1,117 @@
+"""Move a finished remake of the record (``remake/results``, ``remake/reports``) over the record
+(``results/``, ``reports/``), once every study of the record is finished there by one code version,
+this checkout's.
+
+    python tools/move_remake.py            # say whether the remake is ready, and what would move
+    python tools/move_remake.py --apply    # move it (refused, changing nothing, when not ready)
+
+Moved: for each study ``python -m suite.study all`` runs, ``results/NAME/`` (replaced whole, cells
+and all) and ``reports/NAME.ipynb`` and ``.html``; and the bench's files (``results/bench/``).
+Kept: what the remake does not make (``results/beyond/``, the tools' measurements). Afterwards
+``remake/`` is removed; then run ``python tools/record_table.py --write``, the record's tests
+(``pytest tests/test_record.py``) and commit ``results reports remake README.md`` together.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+from pathlib import Path
+
+from suite.study.spec import record_studies
+
+ROOT = Path(__file__).resolve().parents[1]
+#: the bench's files, made by ``python -m suite.bench`` into ``results/bench``
+BENCH = ("env.csv", "learners.csv", "scaling.csv")
+
+
+def problems(root: Path, fingerprint: str) -> list[str]:
+    """Why the remake under ``root / "remake"`` cannot move yet (empty when it can)."""
+    results, reports = root / "remake" / "results", root / "remake" / "reports"
+    if not results.is_dir():
+        return [f"no remake: {results} does not exist"]
+    found = []
+    prints = set()
+    for name in record_studies():
+        meta_path = results / name / "meta.json"
+        if not (results / name / "claims.json").is_file() or not meta_path.is_file():
+            cells = len(list((results / name / "cells").glob("*.json")))
+            found.append(f"{name}: not finished ({cells} cells stored, no claims.json/meta.json)")
+            continue
+        meta = json.loads(meta_path.read_text())
+        if meta.get("scale") != "paper":
+            found.append(f"{name}: scale {meta.get('scale')!r}, the record is 'paper'")
+        if meta.get("git_dirty") is not False:
+            found.append(f"{name}: made from a checkout with uncommitted changes")
+        prints.add(meta.get("code_fingerprint"))
+        for suffix in (".ipynb", ".html"):
+            if not (reports / f"{name}{suffix}").is_file():
+                found.append(f"{name}: no report {reports / (name + suffix)}")
+    for file in BENCH:
+        if not (results / "bench" / file).is_file():
+            found.append(f"bench: no {results / 'bench' / file} (run python -m suite.bench)")
+    if len(prints) > 1:
+        found.append(f"the studies were made by several code versions: {sorted(map(str, prints))}")
+    elif prints and prints != {fingerprint}:
+        found.append(
+            f"the remake was made by code {prints.pop()}, this checkout's suite/ is {fingerprint}"
+        )
+    return found
+
+
+def plan(root: Path) -> list[tuple[Path, Path]]:
+    """(source, destination) of every move, in order."""
+    remake = root / "remake"
+    moves = []
+    for name in record_studies():
+        moves.append((remake / "results" / name, root / "results" / name))
+        for suffix in (".ipynb", ".html"):
+            moves.append(
+                (remake / "reports" / f"{name}{suffix}", root / "reports" / f"{name}{suffix}")
+            )
+    moves += [(remake / "results" / "bench" / f, root / "results" / "bench" / f) for f in BENCH]
+    return moves
+
+
+def apply(root: Path, fingerprint: str) -> list[tuple[Path, Path]]:
+    """Move the remake over the record; refuse (``SystemExit``, nothing changed) if not ready."""
+    found = problems(root, fingerprint)
+    if found:
+        raise SystemExit("the remake cannot move yet:\n  " + "\n  ".join(found))
+    moves = plan(root)
+    for source, destination in moves:
+        destination.parent.mkdir(parents=True, exist_ok=True)
+        if destination.is_dir():
+            shutil.rmtree(destination)
+        elif destination.exists():
+            destination.unlink()
+        shutil.move(source, destination)
+    shutil.rmtree(root / "remake")
+    return moves
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--apply", action="store_true", help="move the remake (default: only say)")
+    args = parser.parse_args(argv)
+    from suite.study.store import code_fingerprint
+
+    fingerprint = code_fingerprint()
+    if args.apply:
+        moves = apply(ROOT, fingerprint)
+        print(f"moved {len(moves)} paths; now: python tools/record_table.py --write")
+        return 0
+    found = problems(ROOT, fingerprint)
+    for source, destination in plan(ROOT):
+        print(f"{source.relative_to(ROOT)} -> {destination.relative_to(ROOT)}")
+    if found:
+        print("not ready:\n  " + "\n  ".join(found))
+        return 1
+    print("ready: python tools/move_remake.py --apply")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

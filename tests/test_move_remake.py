@@ -95,10 +95,11 @@ def test_the_committed_remake_reports_what_it_lacks():
     """On this checkout: the remake in progress is not ready, or ready by this code."""
     from suite.study.store import code_fingerprint
 
+    if not (ROOT / "remake").is_dir():
+        pytest.skip("no remake in progress")
     found = _tool().problems(ROOT, code_fingerprint())
-    if (ROOT / "remake").is_dir():
-        finished = [
-            n for n in record_studies() if (ROOT / "remake/results" / n / "claims.json").is_file()
-        ]
-        unfinished = set(record_studies()) - set(finished)
-        assert {p.split(":")[0] for p in found if "not finished" in p} == unfinished
+    finished = [
+        n for n in record_studies() if (ROOT / "remake/results" / n / "claims.json").is_file()
+    ]
+    unfinished = set(record_studies()) - set(finished)
+    assert {p.split(":")[0] for p in found if "not finished" in p} == unfinished

@@ -21,6 +21,7 @@ import sys
 from pathlib import Path
 
 from suite.study.spec import record_studies
+from suite.study.store import code_fingerprint
 
 ROOT = Path(__file__).resolve().parents[1]
 #: the bench's files, made by ``python -m suite.bench`` into ``results/bench``
@@ -96,8 +97,6 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--apply", action="store_true", help="move the remake (default: only say)")
     args = parser.parse_args(argv)
-    from suite.study.store import code_fingerprint
-
     fingerprint = code_fingerprint()
     if args.apply:
         moves = apply(ROOT, fingerprint)

@@ -6,7 +6,7 @@ export OMP_NUM_THREADS ?= 1
 export OPENBLAS_NUM_THREADS ?= 1
 export MKL_NUM_THREADS ?= 1
 
-.PHONY: install test lint bench-env bench-learners demo
+.PHONY: install test test-all lint bench-env bench-learners bench-costs demo
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -18,12 +18,17 @@ install: $(BIN)/python
 	$(BIN)/pip install --quiet "torch==2.13.0" || $(BIN)/pip install --quiet "torch>=2.3"
 	$(BIN)/pip install --quiet -e ".[dev,ray]"
 
+# the fast lane: unit and contract tests on both cores
 test: install
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2 -m "not slow"
+
+# every test, the slow integration tests too (what CI runs), with the 25 slowest listed
+test-all: install
+	$(BIN)/python -m pytest -q -n 2 --durations=25
 
 lint: install
-	$(BIN)/ruff check suite tests
-	$(BIN)/ruff format --check suite tests
+	$(BIN)/ruff check suite tests tools
+	$(BIN)/ruff format --check suite tests tools
 	$(BIN)/mypy suite
 
 bench-env: install
@@ -31,6 +36,9 @@ bench-env: install
 
 bench-learners: install
 	$(BIN)/python -m suite.bench learners
+
+bench-costs: install
+	$(BIN)/python -m suite.bench costs
 
 demo: install
 	$(BIN)/python -m suite.study distribution --quick --workers 2

@@ -1,6 +1,6 @@
 """The tables and statistics behind figures, claims and benchmarks: one module for all three.
 
-Labels (a learner's label names its input), the team and per-seed tables (mean over seeds of each
+The team and per-seed tables (mean over seeds of each
 seed's mean, with ``suite.stats.mean_ci``), the plateau of a training curve, the within-episode
 spread among robots, line and quadratic fits (the scaling sweep), and the residual variance map of
 a set of paths. ``suite.study.figures`` draws them, ``suite.study.claims`` judges them and
@@ -16,63 +16,8 @@ import pandas as pd
 
 from suite.env import EnvConfig, prior_of
 from suite.gp import InformationState
-from suite.methods import METHODS
+from suite.labels import labels, learns
 from suite.stats import mean_ci
-
-#: how methods are named in figures, tables and claims
-DISPLAY = {
-    "rw": "RW",
-    "sspg": "SSPG",
-    "lawnmower": "Lawnmower",
-    "mf_lstm_dqn": "MF-LSTM-DQN",
-    "ppo": "PPO",
-    "dqn": "DQN",
-    "qrdqn": "QR-DQN",
-    "recurrent_ppo": "RecurrentPPO",
-    "rollout": "Rollout",
-    "ppo_imitation": "PPO+imitation",
-    "ppo_residual": "PPO-residual",
-}
-#: what each learner input is called wherever a learner's number is shown
-INPUTS = {
-    "paper": "paper input",
-    "local": "with uncertainty patches",
-    "global": "with the global uncertainty map",
-    "gains": "with patches and one-step gains",
-    "team_gains": "with patches and SSPG-sequential gains",
-}
-#: the order inputs are reported in: the paper's own first
-INPUT_ORDER = ("paper", "local", "global", "gains", "team_gains")
-
-
-def learns(method: str) -> bool:
-    return method in METHODS and METHODS[method].learns
-
-
-def label_of(method: str, obs_mode: str | None = None) -> str:
-    """ "SSPG", or "MF-LSTM-DQN (paper input)": a learner's label names its input."""
-    name = DISPLAY.get(method, method)
-    if learns(method) and obs_mode is not None:
-        return f"{name} ({INPUTS.get(obs_mode, obs_mode)})"
-    return name
-
-
-def labels(rows: pd.DataFrame) -> pd.Series:
-    """Each row's label: the method, the learner's input, and the training length where one
-    learner was evaluated at several (the uncertainty study's checkpoints)."""
-    modes = rows["obs_mode"] if "obs_mode" in rows else pd.Series(None, index=rows.index)
-    out = pd.Series(
-        [label_of(m, o) for m, o in zip(rows["method"], modes)], index=rows.index, dtype=object
-    )
-    if "variant" in rows:  # a study's variant of a learner (an ablation): ", no mean action"
-        variant = rows["variant"]
-        out = out.where(variant.isna(), out + ", " + variant.astype(str).str.replace("_", " "))
-    if "train_episodes" not in rows:
-        return out
-    stages = rows.groupby(out)["train_episodes"].nunique()
-    several = out.map(stages).fillna(0) > 1
-    episodes = rows["train_episodes"].astype("Int64").astype(str)
-    return out.where(~several, out + " after " + episodes + " episodes")
 
 
 def scenario_of(row: pd.Series) -> str:
@@ -119,19 +64,6 @@ def seed_table(teams: pd.DataFrame, by: list[str], value: str = "objective") -> 
     return pd.DataFrame(out)
 
 
-def label_order(labels_: pd.Series | list[str]) -> list[str]:
-    """Learners first, paper input before ours, then the heuristics."""
-    names = list(dict.fromkeys(labels_))
-
-    def key(label: str) -> tuple[int, int, str]:
-        for i, mode in enumerate(INPUT_ORDER):
-            if f"({INPUTS[mode]})" in label:
-                return (0, i, label)
-        return (1, 0, label)
-
-    return sorted(names, key=key)
-
-
 def quadratic_share(x: np.ndarray, y: np.ndarray) -> dict[str, float]:
     """Least squares y = a + b·x + c·x² and the share of the fitted rise from min(x) to max(x)
     that the quadratic term makes, q = c(x₁² − x₀²) / (ŷ(x₁) − ŷ(x₀)), with its t-interval
@@ -155,12 +87,6 @@ def quadratic_share(x: np.ndarray, y: np.ndarray) -> dict[str, float]:
     se = float(np.sqrt(max(grad @ cov @ grad, 0.0)))
     half = float(sps.t.ppf(0.975, dof)) * se
     return out | {"q": float(q), "q_low": float(q - half), "q_high": float(q + half), "dof": dof}
-
-
-def input_modes(rows: pd.DataFrame) -> list[str]:
-    """The learner inputs present in ``rows``, the paper's first."""
-    present = set(rows["obs_mode"].dropna()) if "obs_mode" in rows else set()
-    return [m for m in INPUT_ORDER if m in present]
 
 
 def smoothing_window(episodes: int) -> int:

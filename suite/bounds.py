@@ -122,7 +122,7 @@ def greedy_prefix_bound(
     starts = _checked_starts(config, starts)
     prior = prior_of(config)
     start_cells = [r * config.width + c for r, c in starts]
-    k_new = config.n_robots * config.budget_moves
+    k_new = config.robot_steps_per_episode
     candidates = np.flatnonzero(reachable_cells(config, starts))
     candidates = np.setdiff1d(candidates, start_cells)
     k_new = min(k_new, len(candidates))

@@ -6,7 +6,7 @@ import argparse
 import json
 from typing import Any
 
-from suite.env import EnvConfig
+from suite.env import INPUTS, EnvConfig, obs_modes
 
 
 def add_world_arguments(parser: argparse.ArgumentParser) -> None:
@@ -40,7 +40,13 @@ def add_world_arguments(parser: argparse.ArgumentParser) -> None:
     )
     g.add_argument("--start-seed", type=int, default=d.start_seed, help="seed of fixed starts")
     g.add_argument(
-        "--obs-mode", default=d.obs_mode, help="paper | local | global (default %(default)s)"
+        "--obs-mode",
+        default=d.obs_mode,
+        choices=obs_modes(),
+        metavar="MODE",
+        help="a learner's input: "
+        + "; ".join(f"{m.name} ({m.holds})" for m in INPUTS.values())
+        + " (default %(default)s)",
     )
     g.add_argument(
         "--patch-radius", type=int, default=d.patch_radius, help="k of the local patches"

@@ -10,94 +10,19 @@ from ``--seed`` alone, so every method sees the same start cells episode by epis
 from __future__ import annotations
 
 import argparse
-import json
 import sys
-import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
-import numpy as np
 import pandas as pd
-from tqdm import tqdm
 
 from suite.cli import add_world_arguments, config_from_args, method_list
-from suite.env import EnvConfig, InfoSamplingEnv
+from suite.episodes import evaluate, evaluation_seeds, method_rng, run_episode
 from suite.io import write_csv_atomic
-from suite.methods import METHODS, Method, make
-from suite.schema import config_columns
+from suite.methods import METHODS, make
 from suite.stats import bootstrap_ci
 
-#: generator stream of the methods, apart from the env's (which draws the start cells)
-METHOD_STREAM = 1
-
-
-def evaluation_seeds(seed: int, episodes: int) -> list[int]:
-    """The episode seeds of ``--seed``; a longer list extends a shorter one."""
-    if not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be an integer ≥ 0, got {seed!r}")
-    if not isinstance(episodes, (int, np.integer)) or episodes < 1:
-        raise ValueError(f"episodes must be an integer ≥ 1, got {episodes!r}")
-    state = np.random.SeedSequence(int(seed)).generate_state(int(episodes), dtype=np.uint32)
-    return [int(s) for s in state]
-
-
-def method_rng(episode_seed: int) -> np.random.Generator:
-    """The episode's generator handed to the method (independent of the env's stream)."""
-    return np.random.default_rng(np.random.SeedSequence([episode_seed, METHOD_STREAM]))
-
-
-def run_episode(env: InfoSamplingEnv, method: Method, episode_seed: int) -> dict[str, Any]:
-    """One whole-team episode; returns per-robot returns, paths and the objective."""
-    observations, _ = env.reset(seed=episode_seed)
-    method.reset(env, method_rng(episode_seed))
-    while env.agents:
-        actions = method.act(env, observations)
-        observations, _, _, _, _ = env.step(actions)
-    return {
-        "robot_returns": env.returns.copy(),
-        "team_return": float(env.returns.sum()),
-        "objective": env.objective(),
-        "paths": [list(map(list, p)) for p in env.paths],
-    }
-
-
-def evaluate(
-    config: EnvConfig,
-    method: str | Method,
-    episodes: int,
-    seed: int,
-    progress: bool = False,
-    extra: dict[str, Any] | None = None,
-) -> pd.DataFrame:
-    """Evaluate a method as a team on ``evaluation_seeds(seed, episodes)``; tidy rows."""
-    seeds = evaluation_seeds(seed, episodes)
-    policy = make(method, config) if isinstance(method, str) else method
-    env = InfoSamplingEnv(config)
-    columns = config_columns(config)
-    rows = []
-    for episode, episode_seed in enumerate(tqdm(seeds, desc=policy.name, disable=not progress)):
-        start = time.perf_counter()
-        result = run_episode(env, policy, episode_seed)
-        wall = time.perf_counter() - start
-        for robot, robot_return in enumerate(result["robot_returns"]):
-            rows.append(
-                {
-                    "method": policy.name,
-                    "seed": seed,
-                    "episode": episode,
-                    "episode_seed": episode_seed,
-                    "robot": robot,
-                    "robot_return": float(robot_return),
-                    "team_return": result["team_return"],
-                    "objective": result["objective"],
-                    "path": json.dumps(result["paths"][robot]),
-                    "episode_seconds": wall,
-                    **(extra or {}),
-                    **columns,
-                }
-            )
-    return pd.DataFrame(rows)
+__all__ = ["evaluate", "evaluation_seeds", "main", "method_rng", "run_episode", "summarize"]
 
 
 def summarize(rows: pd.DataFrame) -> pd.DataFrame:
@@ -214,7 +139,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.model is None:
             policy = make(args.method, config)
         elif args.solution is not None:
-            policy = cls.load(args.model, config, solution=args.solution)  # type: ignore[call-arg]
+            policy = cls.load(args.model, config, solution=args.solution)
         else:
             policy = cls.load(args.model, config)
     except ValueError as err:

@@ -24,8 +24,9 @@ import seaborn as sns  # noqa: E402
 from matplotlib.colors import ListedColormap  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
-from suite.aggregate import label_of, residual_variance  # noqa: E402
+from suite.aggregate import residual_variance  # noqa: E402
 from suite.env import EnvConfig  # noqa: E402
+from suite.labels import label_of  # noqa: E402
 from suite.schema import config_from_row  # noqa: E402
 from suite.style import DPI, PATH_COLORS  # noqa: E402
 

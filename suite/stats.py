@@ -240,11 +240,17 @@ def probability_of_improvement(
 
     point = prob(a, b)
     rng = np.random.default_rng(seed)
-    boots = []
-    for _ in range(n_boot):
-        ia = rng.integers(0, a.shape[0], size=a.shape)
-        ib = rng.integers(0, b.shape[0], size=b.shape)
-        boots.append(prob(np.take_along_axis(a, ia, axis=0), np.take_along_axis(b, ib, axis=0)))
+    ia = np.empty((n_boot, *a.shape), dtype=np.int64)
+    ib = np.empty((n_boot, *b.shape), dtype=np.int64)
+    for k in range(n_boot):  # the draws in their order, then every resample at once
+        ia[k] = rng.integers(0, a.shape[0], size=a.shape)
+        ib[k] = rng.integers(0, b.shape[0], size=b.shape)
+    tasks = np.arange(a.shape[1])
+    ra, rb = a[ia, tasks], b[ib, tasks]  # (n_boot, runs, tasks)
+    # counts of wins and ties are exact integers, whatever order they are summed in
+    gt = (ra[:, :, None, :] > rb[:, None, :, :]).sum(axis=(1, 2)) / (a.shape[0] * b.shape[0])
+    eq = (ra[:, :, None, :] == rb[:, None, :, :]).sum(axis=(1, 2)) / (a.shape[0] * b.shape[0])
+    boots = np.mean(gt + 0.5 * eq, axis=1)
     alpha = (1 - level) / 2
     low, high = np.quantile(boots, [alpha, 1 - alpha])
     return point, float(low), float(high)

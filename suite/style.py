@@ -1,20 +1,35 @@
-"""One look per method, the same in every figure: colour, marker and line style.
+"""How looks are drawn: the palette, the keyword arguments of a style, the fallbacks.
 
 Colours are the Okabe–Ito palette (Okabe & Ito, 2008; safe for the common colour-vision
 deficiencies), and no two methods differ by colour alone: each method has its own marker as well.
-A learner's inputs share the method's colour family and marker: the paper's input is the dark shade
-with a solid line and a filled marker, "with uncertainty patches" the light shade with a dashed line
-and a hollow marker, "with the global uncertainty map" the dark shade, dotted, half-filled. The
-heuristics have their own colours, markers and line styles. Nothing here imports matplotlib.
+A method declares its look on its class (``Method.style``: a ``suite.looks.Style`` for a
+heuristic, a ``Family`` for a learner) and each learner input in ``suite.env.inputs`` (an
+``InputLook``: the paper's input dark, solid and filled, "with uncertainty patches" light, dashed
+and hollow); ``suite.labels.style_of`` puts them together for a label, and ``line_kwargs`` and ``point_kwargs``
+turn the result into matplotlib's keyword arguments. The computation never imports this module:
+restyling leaves every stored cell valid. Nothing here imports matplotlib.
 """
 
 from __future__ import annotations
 
 import zlib
-from dataclasses import dataclass
 from typing import Any
 
-from suite.aggregate import DISPLAY, INPUTS
+from suite.looks import Family, InputLook, LineStyle, Style
+
+__all__ = [
+    "DPI",
+    "FALLBACK",
+    "OKABE_ITO",
+    "PATH_COLORS",
+    "Family",
+    "InputLook",
+    "LineStyle",
+    "Style",
+    "fallback_style",
+    "line_kwargs",
+    "point_kwargs",
+]
 
 #: the resolution of every PNG the suite writes (a PDF is written beside each one)
 DPI = 150
@@ -34,87 +49,31 @@ OKABE_ITO = {
 PATH_COLORS = tuple(c for name, c in OKABE_ITO.items() if name != "black")
 
 
-@dataclass(frozen=True)
-class Style:
-    color: str
-    marker: str
-    linestyle: str | tuple[float, tuple[float, ...]]
-    fill: str = "full"  # matplotlib fillstyle: full, none (hollow), left (half)
-
-    def line(self) -> dict[str, Any]:
-        """Keyword arguments for ``Axes.plot`` / ``Axes.errorbar``."""
-        face = "white" if self.fill == "none" else self.color
-        return {
-            "color": self.color,
-            "marker": self.marker,
-            "ls": self.linestyle,
-            "mfc": face,
-            "mec": self.color,
-            "fillstyle": "full" if self.fill == "none" else self.fill,
-            "mfcalt": "white",
-        }
-
-    def point(self) -> dict[str, Any]:
-        """Keyword arguments for a marker with no line."""
-        return self.line() | {"ls": "none"}
-
-    def key(self) -> tuple[str, str, str, str]:
-        """What tells this style from another: colour, marker, line style, fill."""
-        return (self.color, self.marker, str(self.linestyle), self.fill)
+def line_kwargs(style: Style) -> dict[str, Any]:
+    """Keyword arguments for ``Axes.plot`` / ``Axes.errorbar`` drawing ``style``."""
+    face = "white" if style.fill == "none" else style.color
+    return {
+        "color": style.color,
+        "marker": style.marker,
+        "ls": style.linestyle,
+        "mfc": face,
+        "mec": style.color,
+        "fillstyle": "full" if style.fill == "none" else style.fill,
+        "mfcalt": "white",
+    }
 
 
-#: learners: (dark shade, light shade, marker)
-LEARNERS = {
-    "MF-LSTM-DQN": ("#0072B2", "#56B4E9", "o"),  # blue, sky blue
-    "PPO": ("#D55E00", "#E69F00", "s"),  # vermillion, orange
-    "DQN": ("#00745A", "#4CC3A2", "^"),  # bluish green, dark and light
-    "QR-DQN": ("#A8447F", "#E3A6C8", "v"),  # reddish purple, dark and light
-    "RecurrentPPO": ("#5F4B00", "#C9B800", "P"),  # olive: dark yellow and yellow
-    "PPO+imitation": ("#7F2D00", "#F2B45C", "d"),  # PPO's family, darker and paler
-    "PPO-residual": ("#4A1A00", "#FFD08A", "p"),  # PPO's family, darkest and palest
-}
-#: the input variants of a learner: (shade, line style, fill)
-VARIANTS: dict[str, tuple[int, str | tuple[float, tuple[float, ...]], str]] = {
-    INPUTS["paper"]: (0, "-", "full"),
-    INPUTS["local"]: (1, "--", "none"),
-    INPUTS["global"]: (0, ":", "left"),
-    INPUTS["gains"]: (1, (0, (3.0, 1.0, 1.0, 1.0)), "right"),
-    INPUTS["team_gains"]: (0, (0, (5.0, 1.5)), "bottom"),
-}
-HEURISTICS = {
-    "SSPG": Style("#000000", "D", "-."),
-    "RW": Style("#8C8C8C", "X", (0, (1, 1.5))),
-    "Lawnmower": Style("#CC79A7", "*", (0, (5, 1.5, 1, 1.5, 1, 1.5))),
-    "Rollout": Style("#000000", "H", "-"),  # SSPG's colour (its base policy), solid
-}
-#: labels nobody named above get one of these, by a stable hash of the label
+def point_kwargs(style: Style) -> dict[str, Any]:
+    """Keyword arguments for a marker of ``style`` with no line."""
+    return line_kwargs(style) | {"ls": "none"}
+
+
+#: labels with no declared look get one of these, by a stable hash of the label
 FALLBACK = tuple(
     Style(c, m, "-") for m in ("h", "p", "<", ">", "d") for c in ("#4D4D4D", "#B0B0B0")
 )
 
 
-def style_of(label: str) -> Style:
-    """The style of a label from ``suite.aggregate.labels``: "SSPG", "MF-LSTM-DQN (paper input)",
-    "PPO (with uncertainty patches)"; an "after N episodes" suffix keeps its learner's style."""
-    name, _, rest = label.partition(" (")
-    name = name.split(" after ")[0]
-    if name in HEURISTICS and not rest:
-        return HEURISTICS[name]
-    if name in LEARNERS:
-        variant = rest.split(")")[0]
-        shade, ls, fill = VARIANTS.get(variant, (0, "-", "full"))
-        return Style(LEARNERS[name][shade], LEARNERS[name][2], ls, fill)
+def fallback_style(label: str) -> Style:
+    """The style of a label no method or input declares (stable across runs)."""
     return FALLBACK[zlib.crc32(label.encode()) % len(FALLBACK)]
-
-
-def every_label() -> list[str]:
-    """Every method × input label the suite can draw (the tests check their styles differ)."""
-    from suite.aggregate import label_of, learns
-
-    out = []
-    for method in DISPLAY:
-        if learns(method):
-            out += [label_of(method, mode) for mode in INPUTS]
-        else:
-            out.append(label_of(method))
-    return out

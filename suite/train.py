@@ -17,7 +17,7 @@ from pathlib import Path
 
 from suite.cli import add_world_arguments, config_from_args, method_list
 from suite.meanfield import MeanFieldConfig
-from suite.methods import METHODS, Budget
+from suite.methods import METHODS, Budget, learner
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -95,9 +95,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     limit_threads()
     budget = Budget(episodes=args.episodes) if args.episodes else Budget(robot_steps=args.timesteps)
     timesteps = budget.to_robot_steps(config)
-    cls = METHODS[args.method]
+    cls = learner(args.method)
     start = time.perf_counter()
-    learner = cls.train(  # type: ignore[attr-defined]
+    trained = cls.train(
         config,
         budget,
         seed=args.seed,
@@ -107,7 +107,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         n_worlds=args.worlds,
     )
     seconds = time.perf_counter() - start
-    done = int(learner.info.get("timesteps", timesteps))
+    done = int(trained.info.get("timesteps", timesteps))
     if done != timesteps:
         print(
             f"note: {args.method} trains in whole rollouts or episodes: asked for {timesteps} "
@@ -118,7 +118,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"{args.method}: {done} robot-steps in {seconds:.1f} s "
         f"({done / seconds:.0f} robot-steps/s); model: {out / 'model.zip'}"
     )
-    del learner
+    del trained
     return 0
 
 

@@ -1,10 +1,12 @@
 """The benchmark runs and writes its table (speed is reported, never asserted)."""
 
 import pandas as pd
+import pytest
 
 from suite.bench import env as bench_env
 
 
+@pytest.mark.slow
 def test_bench_env_quick_writes_table(tmp_path):
     table = bench_env.run(quick=True, out_dir=tmp_path)
     saved = pd.read_csv(tmp_path / "env.csv")
@@ -20,6 +22,7 @@ def test_bench_env_quick_writes_table(tmp_path):
     assert "speedup" in bench_env.format_table(table)
 
 
+@pytest.mark.slow
 def test_bench_learners_quick_writes_table(tmp_path):
     from suite.bench import learners as bench_learners
     from suite.methods import METHODS
@@ -40,3 +43,21 @@ def test_bench_learners_quick_writes_table(tmp_path):
     assert team["vectorised_per_s"] > 0 and team["env_by_env_per_s"] > 0
     assert "one env's step_team loop" in bench_learners.format_table(table)
     assert "(team_gains input)" in bench_learners.format_table(table)
+
+
+@pytest.mark.slow
+def test_bench_costs_quick_writes_what_the_dry_run_reads(tmp_path):
+    from suite.bench import costs
+    from suite.study.dryrun import load_rates
+
+    table = costs.run(quick=True, out_dir=tmp_path / "bench")
+    kinds = set(table["benchmark"])
+    assert {"bound_seconds", "eval_robot_steps", "train_seconds"} <= kinds
+    assert {"worker_start_seconds", "finish_seconds"} <= kinds
+    assert (table["seconds"] >= 0).all()
+    rates = load_rates(tmp_path)  # reads tmp_path/bench/costs.csv
+    assert rates.sources["costs.csv"] == tmp_path / "bench" / "costs.csv"
+    assert rates.bound and all(v > 0 for v in rates.bound.values())
+    assert {"sspg", "rw"} <= set(rates.evaluation) and rates.train_costs
+    assert rates.worker_start > 0 and rates.finish > 0
+    assert costs.format_table(table)

@@ -8,8 +8,6 @@ import pandas as pd
 import pytest
 
 from suite.aggregate import (
-    label_order,
-    labels,
     plateau_episode,
     quadratic_share,
     scenario_of,
@@ -17,9 +15,10 @@ from suite.aggregate import (
     team_table,
 )
 from suite.env import EnvConfig
+from suite.labels import label_order, labels
 from suite.schema import config_columns
-from suite.study.claims import VERDICTS, check_claim, claims_table
-from suite.study.figures import make_figures
+from suite.study.checks import check_claim, make_figures
+from suite.study.claims import VERDICTS, claims_table
 
 RNG = np.random.default_rng(0)
 
@@ -449,7 +448,12 @@ def test_every_figure_is_drawn_as_png_and_pdf(check, rows, tmp_path):
 
 
 def test_every_label_has_its_own_colour_marker_and_line_style():
-    from suite.style import HEURISTICS, LEARNERS, every_label, style_of
+    from suite.labels import every_label, style_of
+    from suite.methods import METHODS
+    from suite.style import Family, Style
+
+    families = {m: c.style for m, c in METHODS.items() if isinstance(c.style, Family)}
+    looks = {m: c.style for m, c in METHODS.items() if isinstance(c.style, Style)}
 
     names = every_label()
     assert len(names) == len(set(names)) >= 13
@@ -458,15 +462,16 @@ def test_every_label_has_its_own_colour_marker_and_line_style():
     # a learner's two inputs: one colour family and marker, another shade and line style
     paper = style_of("MF-LSTM-DQN (paper input)")
     ours = style_of("MF-LSTM-DQN (with uncertainty patches)")
-    assert paper.marker == ours.marker and paper.color in LEARNERS["MF-LSTM-DQN"]
-    assert ours.color in LEARNERS["MF-LSTM-DQN"] and paper.color != ours.color
+    mf = families["mf_lstm_dqn"]
+    assert paper.marker == ours.marker == mf.marker and paper.color == mf.dark
+    assert ours.color == mf.light and paper.color != ours.color
     assert paper.linestyle != ours.linestyle and paper.fill != ours.fill
     # no two methods share a marker, so none is told apart by colour alone
-    markers = [m for *_, m in LEARNERS.values()] + [h.marker for h in HEURISTICS.values()]
+    markers = [f.marker for f in families.values()] + [h.marker for h in looks.values()]
     assert len(markers) == len(set(markers))
     # the uncertainty study's checkpoints keep their learner's style
     assert style_of("MF-LSTM-DQN (paper input) after 400 episodes") == paper
-    assert style_of("SSPG") == HEURISTICS["SSPG"]
+    assert style_of("SSPG") == looks["sspg"]
 
 
 def test_the_comparison_draws_interval_and_improvement_figures(tmp_path):
@@ -490,7 +495,7 @@ def _ranked_rows(seeds=4):
 
 
 def test_probability_of_improvement_figure_numbers_are_known_where_the_answer_is():
-    from suite.study.figures import interval_table, poi_table
+    from suite.study.checks.comparison import interval_table, poi_table
 
     teams = team_table(_ranked_rows())
     poi = poi_table(teams)
@@ -572,8 +577,7 @@ def _sensitivity_rows(objective, seeds=5):
 
 
 def test_sensitivity_tests_every_world_against_sspg_both_ways(tmp_path):
-    from suite.study.claims import sensitivity_teams
-    from suite.study.figures import sensitivity_ratios
+    from suite.study.checks.sensitivity import sensitivity_ratios, sensitivity_teams
 
     def objective(rollout, residual_where_worse):
         def f(method, ell, side, seed):
@@ -715,7 +719,7 @@ def _transfer_rows(objective, seeds=5, counts=(2, 3, 5, 7), sources=(3, 5)):
 
 
 def test_transfer_tests_a_moved_policy_against_one_trained_there_both_ways():
-    from suite.study.claims import transfer_teams
+    from suite.study.checks.transfer import transfer_teams
     from suite.study.figures import ratios_to_baseline
 
     def objective(cost):

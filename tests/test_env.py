@@ -4,13 +4,13 @@ import numpy as np
 import pytest
 from pettingzoo.test import parallel_api_test
 
-from suite.env import MOVES, OBS_MODES, EnvConfig, InfoSamplingEnv
+from suite.env import MOVES, EnvConfig, InfoSamplingEnv, obs_modes
 from suite.gp import reference as ref
 
 SMALL = EnvConfig(height=6, width=5, n_robots=3, budget=6)
 
 
-@pytest.mark.parametrize("obs_mode", OBS_MODES)
+@pytest.mark.parametrize("obs_mode", obs_modes())
 def test_parallel_api(obs_mode):
     parallel_api_test(InfoSamplingEnv(SMALL.replace(obs_mode=obs_mode)), num_cycles=100)
 
@@ -26,7 +26,7 @@ def _rollout(config, seed, action_seed=0):
     return trace, env
 
 
-@pytest.mark.parametrize("obs_mode", OBS_MODES)
+@pytest.mark.parametrize("obs_mode", obs_modes())
 def test_same_seed_same_episode_bit_for_bit(obs_mode):
     config = SMALL.replace(obs_mode=obs_mode)
     a, env_a = _rollout(config, seed=3)

@@ -10,15 +10,25 @@ SUITE = Path(__file__).resolve().parent.parent / "suite"
 
 #: bottom to top; a module belongs to the first entry that is its name or a package above it
 LAYERS: list[tuple[str, ...]] = [
-    ("suite.io", "suite.threads", "suite.stats", "suite.provenance", "suite.gp"),
+    (
+        "suite.io",
+        "suite.threads",
+        "suite.stats",
+        "suite.provenance",
+        "suite.seeding",
+        "suite.looks",
+        "suite.style",
+        "suite.gp",
+    ),
     ("suite.env", "suite.meanfield"),
     ("suite.schema", "suite.bounds", "suite.vecenv"),
     ("suite.methods",),
     (
+        "suite.labels",
         "suite.aggregate",
         "suite.cli",
+        "suite.episodes",
         "suite.evaluate",
-        "suite.style",
         "suite.plotting",
         "suite.train",
     ),

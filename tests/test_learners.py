@@ -90,6 +90,7 @@ def test_determinism_same_seed_identical_rows(name):
     assert rows[0][cols].equals(rows[1][cols])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", LEARNERS)
 def test_learns_by_the_measured_margin(name):
     world, timesteps, baseline, factor = LEARNING[name]

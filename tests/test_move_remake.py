@@ -1,5 +1,5 @@
 """``tools/move_remake.py`` moves a remake over the record only when every study is finished there
-by one code version, this checkout's; on a synthetic tree, both ways."""
+by this checkout's code; on a synthetic tree, both ways."""
 
 import importlib.util
 import json
@@ -11,6 +11,8 @@ from suite.study.spec import record_studies
 
 ROOT = Path(__file__).resolve().parents[1]
 PRINT = "0123456789abcdef"
+#: what "today's code" gives each study in the synthetic trees
+EXPECTED = {name: PRINT for name in record_studies()}
 
 
 def _tool():
@@ -39,19 +41,19 @@ def _tree(root: Path, fingerprint=PRINT, skip=(), dirty=False):
         (root / "remake" / "reports").mkdir(exist_ok=True)
         for suffix in (".ipynb", ".html"):
             (root / "remake" / "reports" / f"{name}{suffix}").write_text("new")
-    for folder in ("results/bench", "remake/results/bench", "results/beyond"):
+    for folder in ("results/bench", "remake/results/bench", "results/notes"):
         (root / folder).mkdir(parents=True, exist_ok=True)
     for file in _tool().BENCH:
         (root / "results" / "bench" / file).write_text("old")
         (root / "remake" / "results" / "bench" / file).write_text("new")
-    (root / "results" / "beyond" / "kept.csv.gz").write_text("kept")
+    (root / "results" / "notes" / "kept.csv.gz").write_text("kept")
 
 
 def test_a_finished_remake_replaces_the_record_and_keeps_what_it_does_not_make(tmp_path):
     tool = _tool()
     _tree(tmp_path)
-    assert tool.problems(tmp_path, PRINT) == []
-    tool.apply(tmp_path, PRINT)
+    assert tool.problems(tmp_path, EXPECTED) == []
+    tool.apply(tmp_path, EXPECTED)
     assert not (tmp_path / "remake").exists()
     for name in record_studies():
         cells = {p.name for p in (tmp_path / "results" / name / "cells").iterdir()}
@@ -59,14 +61,14 @@ def test_a_finished_remake_replaces_the_record_and_keeps_what_it_does_not_make(t
         assert (tmp_path / "reports" / f"{name}.html").read_text() == "new"
         assert (tmp_path / "reports" / f"{name}.ipynb").read_text() == "new"
     assert (tmp_path / "results" / "bench" / "env.csv").read_text() == "new"
-    assert (tmp_path / "results" / "beyond" / "kept.csv.gz").read_text() == "kept"
+    assert (tmp_path / "results" / "notes" / "kept.csv.gz").read_text() == "kept"
 
 
 @pytest.mark.parametrize(
     "tree, reason",
     [
         (dict(skip=("comparison",)), "comparison: not finished (1 cells stored"),
-        (dict(fingerprint="fedcba9876543210"), "this checkout's suite/ is 0123456789abcdef"),
+        (dict(fingerprint="fedcba9876543210"), "made by other code than this checkout's"),
         (dict(dirty=True), "uncommitted changes"),
     ],
     ids=["unfinished", "other-code", "dirty"],
@@ -75,9 +77,11 @@ def test_an_unready_remake_is_refused_and_nothing_changes(tmp_path, tree, reason
     tool = _tool()
     _tree(tmp_path, **tree)
     before = sorted((p.relative_to(tmp_path), p.read_bytes()) for p in tmp_path.rglob("*.*"))
-    assert any(reason in p for p in tool.problems(tmp_path, PRINT)), tool.problems(tmp_path, PRINT)
+    assert any(reason in p for p in tool.problems(tmp_path, EXPECTED)), tool.problems(
+        tmp_path, EXPECTED
+    )
     with pytest.raises(SystemExit, match="cannot move yet"):
-        tool.apply(tmp_path, PRINT)
+        tool.apply(tmp_path, EXPECTED)
     after = sorted((p.relative_to(tmp_path), p.read_bytes()) for p in tmp_path.rglob("*.*"))
     assert after == before
 
@@ -88,16 +92,16 @@ def test_mixed_code_versions_are_refused(tmp_path):
     name = record_studies()[0]
     meta = tmp_path / "remake" / "results" / name / "meta.json"
     meta.write_text(json.dumps({**json.loads(meta.read_text()), "code_fingerprint": "x" * 16}))
-    assert any("several code versions" in p for p in tool.problems(tmp_path, PRINT))
+    found = tool.problems(tmp_path, EXPECTED)
+    assert any("made by other code" in p and name in p for p in found), found
 
 
 def test_the_committed_remake_reports_what_it_lacks():
     """On this checkout: the remake in progress is not ready, or ready by this code."""
-    from suite.study.store import code_fingerprint
-
     if not (ROOT / "remake").is_dir():
         pytest.skip("no remake in progress")
-    found = _tool().problems(ROOT, code_fingerprint())
+    tool = _tool()
+    found = tool.problems(ROOT, tool.expected_fingerprints())
     finished = [
         n for n in record_studies() if (ROOT / "remake/results" / n / "claims.json").is_file()
     ]

@@ -9,6 +9,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
+from conftest import TINY_SPEC
 
 from suite.study.baseline import BASELINE
 from suite.study.dryrun import BENCH_DIR
@@ -16,25 +17,12 @@ from suite.study.spec import STUDIES_DIR
 
 REPO = Path(__file__).resolve().parents[1]
 SOURCE = ["pyproject.toml", "README.md", "LICENSE"]
-TINY = """
-kind = "evaluate"
-check = "objectives"
-[world]
-height = 6
-width = 6
-n_robots = 2
-budget = 4
-[paper]
-methods = ["rw"]
-[quick]
-seeds = 2
-episodes = 2
-methods = ["rw"]
-"""
 
-pytestmark = pytest.mark.skipif(
-    not (REPO / "pyproject.toml").is_file(), reason="needs the source checkout"
-)
+
+pytestmark = [
+    pytest.mark.slow,  # builds and installs the wheel
+    pytest.mark.skipif(not (REPO / "pyproject.toml").is_file(), reason="needs the source checkout"),
+]
 
 
 def test_the_shipped_bench_figures_are_those_of_results_bench():
@@ -102,7 +90,7 @@ def test_the_installed_package_runs_from_an_empty_folder(wheel, tmp_path):
     assert f"bench learners.csv: {site / 'suite' / 'data' / 'bench' / 'learners.csv'}" in out
     assert list(empty.iterdir()) == []  # a dry run writes nothing
     (empty / "studies").mkdir()
-    (empty / "studies" / "tiny.toml").write_text(TINY)
+    (empty / "studies" / "tiny.toml").write_text(TINY_SPEC)
     study("tiny", "--quick", "--no-report", "--no-progress")
     assert (empty / "results" / "tiny" / "quick" / "rows.csv.gz").is_file()
     assert sorted(site.rglob("*")) == installed  # nothing written into the installed package

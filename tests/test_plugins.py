@@ -55,6 +55,7 @@ def test_a_plugin_method_is_registered_and_evaluates(plugin_path):
     assert isinstance(rows, pd.DataFrame) and (rows["objective"] >= 0).all()
 
 
+@pytest.mark.slow
 def test_a_plugin_is_seen_by_the_command_line(plugin_path, tmp_path):
     _install(plugin_path, "stay_north = north_plugin:Stay")
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(plugin_path), os.getcwd()])}

@@ -1,9 +1,10 @@
 """The committed record (``results/NAME/`` and ``reports/NAME.*`` of the studies ``all`` runs):
-one code version, paper scale, under 60 MiB, and the README's tables are the ones it gives.
+paper scale, every stored cell verified against today's code by its fingerprint, under 60 MiB,
+and ``docs/RECORD.md`` and the README's headline are the pages the record tool makes of it.
 
 A remake of the record that spans several sessions is committed as it goes under ``remake/``
 (``remake/results``, ``remake/reports``) and moved over the record when every study is finished;
-the same checks hold there, so a damaged, mixed or foreign cell cannot be committed unnoticed."""
+the same checks hold there, so a damaged, stale or foreign cell cannot be committed unnoticed."""
 
 import importlib.util
 import json
@@ -14,6 +15,8 @@ import pytest
 
 from suite.study.spec import load_spec, record_studies
 
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS, REPORTS = ROOT / "results", ROOT / "reports"
 #: the record, and the remake in progress where one is committed
@@ -21,6 +24,8 @@ RECORDS = [
     pytest.param(RESULTS, REPORTS, id="record"),
     pytest.param(ROOT / "remake" / "results", ROOT / "remake" / "reports", id="remake"),
 ]
+#: the record's size limit (rows and cells are stored compressed); raise it only with a reason
+#: in the CHANGELOG
 LIMIT = 60 * 2**20
 
 
@@ -37,46 +42,37 @@ def _finished(results):
     return [n for n in record_studies() if (results / n / "claims.json").is_file()]
 
 
-def test_the_readme_holds_the_tables_the_record_gives():
+def test_the_record_pages_hold_what_the_record_gives():
     tool = _tool()
-    readme = (ROOT / "README.md").read_text()
-    for start, end, text in [
-        (tool.START, tool.END, tool.tables(RESULTS)),
-        (tool.WORLD_START, tool.WORLD_END, tool.world_table(RESULTS)),
-    ]:
-        held = readme.split(start, 1)[1].split(end, 1)[0].strip()
-        assert held == text.strip(), "run: python tools/record_table.py --write"
+    assert (ROOT / "docs" / "RECORD.md").read_text() == tool.record_page(RESULTS), (
+        "run: python tools/record_table.py --write"
+    )
+    held = tool.held_headline((ROOT / "README.md").read_text())
+    assert held == tool.headline(RESULTS).strip(), "run: python tools/record_table.py --write"
 
 
-def _check_record(results, reports, remake):
-    """Assert what a committed record (or remake in progress) must be; return its fingerprints."""
-    prints = set()
+def _check_record(results, reports):
+    """Assert what a committed record (or remake in progress) must be; return how many cells
+    it stores."""
+    from suite.study.fingerprint import study_fingerprints
+    from suite.study.spec import expand
+
     for name in _finished(results):
         meta = json.loads((results / name / "meta.json").read_text())
         assert meta["scale"] == "paper" and meta["seeds"] >= 5 and not meta["warnings"]
         assert meta["git_dirty"] is False and not meta["stale_cells_reused"]
         assert meta["cells"] == len(list((results / name / "cells").glob("*.json")))
-        prints.add(meta["code_fingerprint"])
+        today = study_fingerprints(expand(load_spec(name), quick=False))
+        assert meta["code_fingerprint"] == today["code_fingerprint"], (
+            f"{name}: its meta.json names code {meta['code_fingerprint']}, today's code gives "
+            f"its cells {today['code_fingerprint']}"
+        )
         rows = pd.read_csv(results / name / "rows.csv.gz")
         assert len(rows) and rows["cell"].nunique() == meta["cells"]
         spec = load_spec(name)
         assert {f"{name}.png", f"{name}.pdf"} <= {p.name for p in (results / name).iterdir()}
         assert (reports / f"{name}.ipynb").is_file() and (reports / f"{name}.html").is_file()
         assert spec.deviations, f"{name}: the spec states no deviation from the paper"
-    # every stored cell, finished study or not, was made by the same code
-    for name in record_studies():
-        for marker in (
-            (results / name / "cells").glob("*.json") if (results / name).is_dir() else []
-        ):
-            prints.add(json.loads(marker.read_text())["code"])
-    assert len(prints) <= 1, f"the record mixes code versions: {sorted(prints)}"
-    if remake and prints:  # a remake in progress goes on with this code, or starts again
-        from suite.study.store import code_fingerprint
-
-        assert prints == {code_fingerprint()}, (
-            f"the remake was made by {sorted(prints)}, this checkout's suite/ is "
-            f"{code_fingerprint()}: the remake must start again (delete it) or suite/ go back"
-        )
     size = sum(
         p.stat().st_size
         for name in record_studies()
@@ -84,43 +80,41 @@ def _check_record(results, reports, remake):
         if p.is_file() and "quick" not in p.relative_to(results.parent).parts
     )
     assert size < LIMIT, f"the record is {size / 2**20:.1f} MiB, over 60 MiB"
-    return prints
+    return sum(len(list((results / n / "cells").glob("*.json"))) for n in _finished(results))
 
 
 def _check_cells(results):
-    """Each stored cell passes the store's own check (checksum of the compressed rows, count,
-    key, configuration) against its study's [paper] sweep."""
-    from suite.study.spec import cell_key, expand
+    """Each stored cell belongs to its study's [paper] sweep and passes the store's own check
+    against today's code: checksum of the compressed rows, count, key, configuration and the
+    fingerprint of the code its rows depend on."""
+    from suite.study.keys import cell_key
+    from suite.study.spec import expand
     from suite.study.store import CellStore
 
     for name in record_studies():
         folder = results / name / "cells"
         if not folder.is_dir():
             continue
-        cells = expand(load_spec(name), quick=False)
-        keys = [cell_key(c) for c in cells]
+        keys = {cell_key(c) for c in expand(load_spec(name), quick=False)}
         stored = {p.name.removesuffix(".json") for p in folder.glob("*.json")}
-        assert stored <= set(keys), f"{name}: cells of another sweep are stored"
+        assert stored <= keys, f"{name}: cells of another sweep are stored"
         assert not list(folder.glob("*.csv")), f"{name}: uncompressed cells"
-        store = CellStore(folder, create=False, reuse_stale=True)
-        why = {k: store.check(k, c) for c, k in zip(cells, keys) if k in stored}
-        bad = {k: w for k, w in why.items() if not store.usable(w)}
-        assert not bad, f"{name}: {bad}"
+        bad = {k: w for k, w in CellStore(folder, create=False).audit().items() if w is not None}
+        assert not bad, f"{name}: {len(bad)} stored cells do not verify: {bad}"
 
 
 @pytest.mark.parametrize("results, reports", RECORDS)
-def test_the_record_is_paper_scale_made_by_one_code_version_and_small(results, reports):
+def test_the_record_is_paper_scale_and_small(results, reports):
     if not results.is_dir():
         pytest.skip(f"no {results.relative_to(ROOT)}")
-    if not _check_record(results, reports, remake=results != RESULTS):
-        pytest.skip(f"no cell in {results.relative_to(ROOT)} yet")
+    if not _check_record(results, reports):
+        pytest.skip(f"no finished study in {results.relative_to(ROOT)} yet")
 
 
 @pytest.mark.parametrize("results", [p.values[0] for p in RECORDS], ids=["record", "remake"])
-def test_every_committed_cell_verifies_and_belongs_to_its_study(results):
-    """A record made by older code than this checkout's still verifies (its cells are kept, not
-    reused by a run); the README says which code made it (``provenance``), and the test above
-    that it is one version."""
+def test_every_committed_cell_verifies_against_todays_code_and_belongs_to_its_study(results):
+    if not results.is_dir():
+        pytest.skip(f"no {results.relative_to(ROOT)}")
     _check_cells(results)
 
 
@@ -145,26 +139,19 @@ def _copy_cells(tmp_path, count):
     return cells, markers
 
 
-def test_the_record_checks_fail_on_mixed_stale_foreign_or_damaged_cells(tmp_path):
+def test_the_record_checks_fail_on_stale_foreign_or_damaged_cells(tmp_path):
     """The checks above, on copies of committed cells where the answer is known, both ways."""
-    from suite.study.store import code_fingerprint
-
     cells, markers = _copy_cells(tmp_path, 2)
-    results, reports = tmp_path / "results", tmp_path / "reports"
-    made_by = json.loads(markers[0].read_text())["code"]
-    assert _check_record(results, reports, remake=False) == {made_by}
+    results = tmp_path / "results"
     _check_cells(results)
-    # a remake goes on only with the code that began it
-    if made_by != code_fingerprint():
-        with pytest.raises(AssertionError, match="the remake must start again"):
-            _check_record(results, reports, remake=True)
-    # two code versions
+    # a cell whose code fingerprint is not the one today's code gives it
     second = cells / markers[1].name
     record = json.loads(second.read_text())
     second.write_text(json.dumps({**record, "code": "0123456789abcdef"}))
-    with pytest.raises(AssertionError, match="mixes code versions"):
-        _check_record(results, reports, remake=False)
+    with pytest.raises(AssertionError, match="do not verify.*made by other code"):
+        _check_cells(results)
     second.write_text(json.dumps(record))
+    _check_cells(results)
     # damaged rows
     rows = cells / (markers[1].name.removesuffix(".json") + ".csv.gz")
     rows.write_bytes(rows.read_bytes()[:-8])
@@ -177,6 +164,22 @@ def test_the_record_checks_fail_on_mixed_stale_foreign_or_damaged_cells(tmp_path
     foreign.write_text(markers[0].read_text())
     with pytest.raises(AssertionError, match="cells of another sweep"):
         _check_cells(results)
+
+
+def test_a_meta_naming_other_code_fails_the_record_check(tmp_path):
+    import shutil
+
+    name = _finished(RESULTS)[0] if _finished(RESULTS) else pytest.skip("no finished study")
+    results, reports = tmp_path / "results", tmp_path / "reports"
+    shutil.copytree(RESULTS / name, results / name)
+    reports.mkdir()
+    for suffix in (".ipynb", ".html"):
+        shutil.copy(REPORTS / f"{name}{suffix}", reports / f"{name}{suffix}")
+    assert _check_record(results, reports)
+    meta = results / name / "meta.json"
+    meta.write_text(json.dumps({**json.loads(meta.read_text()), "code_fingerprint": "x" * 16}))
+    with pytest.raises(AssertionError, match="today's code gives its cells"):
+        _check_record(results, reports)
 
 
 def test_the_table_shows_a_beyond_the_paper_study_by_its_summary_claims(tmp_path):
@@ -212,3 +215,34 @@ def test_the_table_shows_a_beyond_the_paper_study_by_its_summary_claims(tmp_path
     assert "4.05 [0.4, 7.69]" in text
     assert "| Fig. 6 `distribution` | 1 min 30 s (2 workers) | 18 |" in text
     assert "| Fig. 2 `uncertainty` | not finished: 0 cells stored |" in text
+
+
+def test_the_headline_shows_each_studys_named_claims_with_its_protocol(tmp_path):
+    tool = _tool()
+    spec = load_spec("distribution")
+    claims = [
+        {
+            "claim": text,
+            "statistic": "s",
+            "value": 1.5,
+            "threshold": 1.0,
+            "verdict": "refuted",
+            "detail": {"ci_low": 1.2, "ci_high": 1.8},
+        }
+        for text in spec.headline
+    ]
+    (tmp_path / "distribution").mkdir()
+    (tmp_path / "distribution" / "claims.json").write_text(json.dumps(claims))
+    text = tool.headline(tmp_path)
+    assert (
+        f"| Fig. 6 `distribution` | {tool.protocol(spec)} | {spec.headline[0]} | 1.5 [1.2, 1.8] | ✗ refuted |"
+        in text
+    )
+    assert tool.protocol(spec) == (
+        "random starts; learners act greedily with their trained policy (no best-of-N); "
+        "5 seeds × 20 episodes"
+    )
+    assert "| Fig. 2 `uncertainty` |" in text and "*(not finished)*" in text
+    (tmp_path / "distribution" / "claims.json").write_text(json.dumps(claims[1:]))
+    with pytest.raises(SystemExit, match="headline claim"):
+        tool.headline(tmp_path)

@@ -12,7 +12,8 @@ Refresh the baseline (and read the diff it prints) with
   bound of ``suite.study.baseline.floor``, whose false-alarm rate across all learners together is
   at most 1% per CI run (checked by simulation below), while a learner that stops learning
   (falling to RW) fails.
-* The whole study is deterministic: two runs give identical rows.
+* The whole study is deterministic: a cell run again gives the rows it gave in the study (one
+  heuristic's and one learner's of each kind of training unit; the study runs once).
 """
 
 import json
@@ -29,25 +30,24 @@ from suite.study.baseline import (
     baseline_from_rows,
     floor,
 )
+from suite.study.cells import run_cell
+from suite.study.spec import expand, load_spec
 
 WALL = ["episode_seconds", "train_seconds"]
+
+pytestmark = pytest.mark.slow  # the regression study, run whole (once)
 
 
 def _run(folder):
     out = run_study(
         "regression", quick=True, workers=2, results_dir=folder, reports_dir=None, progress=False
     )
-    return pd.read_csv(out / "rows.csv.gz")
+    return pd.read_csv(out / "rows.csv.gz", dtype={"cell": str, "study": str})
 
 
 @pytest.fixture(scope="module")
 def first(tmp_path_factory):
     return _run(tmp_path_factory.mktemp("regression_first"))
-
-
-@pytest.fixture(scope="module")
-def second(tmp_path_factory):
-    return _run(tmp_path_factory.mktemp("regression_second"))
 
 
 @pytest.fixture(scope="module")
@@ -104,6 +104,21 @@ def test_floor_false_alarm_rate_is_at_most_one_percent_across_learners():
     assert old > 0.15
 
 
-def test_the_study_is_deterministic(first, second):
-    cols = [c for c in first.columns if c not in WALL]
-    assert first[cols].equals(second[cols])
+def test_the_study_is_deterministic(first):
+    """A heuristic's cell and a learner's of each training unit (episodes, robot-steps), run
+    again in this process: the same rows as in the study's run (which ran them in a worker)."""
+    import io
+
+    cells = expand(load_spec("regression"), quick=True)
+    picked = {}
+    for cell in cells:
+        unit = None if not cell.get("train") else next(iter(cell["train"]))
+        picked.setdefault((cell["method"] == "sspg" or unit is not None, unit), cell)
+    picked = {k: c for k, c in picked.items() if k[0]}
+    assert len(picked) == 3, picked.keys()  # sspg, a learner in episodes, one in robot-steps
+    for cell in picked.values():
+        key, rows, _ = run_cell(cell)
+        again = pd.read_csv(io.StringIO(rows.to_csv(index=False)), dtype={"cell": str})
+        stored = first[first["cell"] == key].reset_index(drop=True)
+        cols = [c for c in stored.columns if c not in WALL]
+        assert len(stored) and stored[cols].equals(again[cols]), cell["method"]

@@ -14,34 +14,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import TINY_SPEC
 
 from suite.env import EnvConfig, InfoSamplingEnv, world_batch
 from suite.gp import ConditioningError
 from suite.study import load_spec, run_study
 from suite.study.executors import ItemFailed, execute
 
-SPEC = """
-kind = "evaluate"
-check = "objectives"
-figure = ""
-claim = "test"
-
-[world]
-height = 6
-width = 6
-n_robots = 2
-budget = 4
-
-[paper]
-seeds = 2
-episodes = 2
-methods = ["rw", "sspg"]
-
-[quick]
-seeds = 2
-episodes = 2
-methods = ["rw", "sspg"]
-"""
+SPEC = TINY_SPEC
 
 
 # ------------------------------------------------------------------------------ env and batch
@@ -413,33 +393,13 @@ def test_a_cell_made_by_other_code_is_rerun_unless_reused_on_purpose(finished, m
 
     _, rerun, rows = finished
     assert rerun()[0]["cells_run_now"] == 0  # same code: every cell reused
-    monkeypatch.setattr(store_module, "code_fingerprint", lambda: "0123456789abcdef")
+    monkeypatch.setattr(store_module, "cell_fingerprint", lambda cell: "0123456789abcdef")
     meta, _ = rerun(reuse_stale=True)
     assert meta["cells_run_now"] == 0 and len(meta["stale_cells_reused"]) == 4
     meta, again = rerun()
     assert meta["cells_run_now"] == 4
     assert all("made by other code" in why for why in meta["cells_redone"].values())
     assert _same(again, rows)
-
-
-def test_code_fingerprint_follows_the_sources(tmp_path, monkeypatch):
-    import shutil
-
-    import suite.study.store as store_module
-
-    copy = tmp_path / "suite"
-    shutil.copytree(store_module.PACKAGE, copy, ignore=shutil.ignore_patterns("__pycache__"))
-    monkeypatch.setattr(store_module, "PACKAGE", copy)
-    store_module.code_fingerprint.cache_clear()
-    try:
-        first = store_module.code_fingerprint()
-        (copy / "methods" / "sspg.py").write_text(
-            (copy / "methods" / "sspg.py").read_text() + "\n# x\n"
-        )
-        store_module.code_fingerprint.cache_clear()
-        assert store_module.code_fingerprint() != first
-    finally:
-        store_module.code_fingerprint.cache_clear()
 
 
 def test_update_baseline_only_for_the_shipped_regression_at_full_scale(tmp_path, capsys):

@@ -108,3 +108,36 @@ def test_verdict_of_both_ways():
     assert verdict_of(1.0, 2.0, 2.5, above=False) == "confirmed"
     assert verdict_of(3.0, 4.0, 2.5, above=False) == "refuted"
     assert verdict_of(float("nan"), 1.0, 0.0) == "inconclusive"
+
+
+def _probability_of_improvement_loop(x, y, n_boot=200, level=0.95, seed=0):
+    """The definition, one resample at a time (what ``probability_of_improvement`` computes at
+    once with the same draws)."""
+    a = np.asarray(x, float).reshape(len(x), -1)
+    b = np.asarray(y, float).reshape(len(y), -1)
+
+    def prob(a, b):
+        gt = (a[:, None, :] > b[None, :, :]).mean(axis=(0, 1))
+        eq = (a[:, None, :] == b[None, :, :]).mean(axis=(0, 1))
+        return float(np.mean(gt + 0.5 * eq))
+
+    rng = np.random.default_rng(seed)
+    boots = []
+    for _ in range(n_boot):
+        ia = rng.integers(0, a.shape[0], size=a.shape)
+        ib = rng.integers(0, b.shape[0], size=b.shape)
+        boots.append(prob(np.take_along_axis(a, ia, axis=0), np.take_along_axis(b, ib, axis=0)))
+    low, high = np.quantile(boots, [(1 - level) / 2, 1 - (1 - level) / 2])
+    return prob(a, b), float(low), float(high)
+
+
+def test_probability_of_improvement_is_the_loop_over_resamples_exactly():
+    from suite.stats import probability_of_improvement
+
+    rng = np.random.default_rng(3)
+    for case in range(60):
+        na, nb, tasks = (int(v) for v in rng.integers(1, 6, size=3))
+        x = rng.normal(size=(na, tasks)).round(int(rng.integers(0, 3)))  # ties too
+        y = rng.normal(size=(nb, tasks)).round(int(rng.integers(0, 3)))
+        got = probability_of_improvement(x, y, n_boot=200, seed=case)
+        assert got == _probability_of_improvement_loop(x, y, n_boot=200, seed=case)

@@ -11,35 +11,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import TINY_SPEC
 
 from suite.env import EnvConfig
 from suite.study import available_studies, expand, load_spec, run_study
 from suite.study.__main__ import main as study_main
-from suite.study.spec import cell_key
+from suite.study.keys import cell_key
 
-TINY = """
-kind = "evaluate"
-check = "objectives"
-figure = "test"
-claim = "SSPG beats RW."
-
-[world]
-height = 6
-width = 6
-n_robots = 2
-budget = 4
-starts = "random"
-
-[paper]
-seeds = 2
-episodes = 2
-methods = ["rw", "sspg"]
-
-[quick]
-seeds = 2
-episodes = 2
-methods = ["rw", "sspg"]
-"""
+TINY = TINY_SPEC
 
 SLOW = (
     TINY.replace("episodes = 2", "episodes = 60")
@@ -155,6 +134,7 @@ def test_outputs_and_resume(studies, tmp_path):
     assert rerun[cols].equals(rows[cols])
 
 
+@pytest.mark.slow
 def test_killed_study_resumes_without_duplicates(studies, tmp_path):
     results = tmp_path / "results"
     cmd = [
@@ -194,6 +174,7 @@ def test_killed_study_resumes_without_duplicates(studies, tmp_path):
     )
 
 
+@pytest.mark.slow
 def test_local_pool_and_ray_give_identical_rows(studies, tmp_path):
     pytest.importorskip("ray")
     spec = load_spec("tiny", studies)
@@ -421,7 +402,7 @@ def test_a_cell_is_not_changed_by_running_it(tmp_path, method):
     import copy
 
     from suite.study.cells import run_cell
-    from suite.study.spec import cell_key
+    from suite.study.keys import cell_key
 
     text = TINY.replace('methods = ["rw", "sspg"]', f'methods = ["{method}"]\ntrain_timesteps = 64')
     (tmp_path / "one.toml").write_text(text)
@@ -439,6 +420,16 @@ BENCH_ENV = (
     "benchmark,height,width,n_robots,fast_per_s\n"
     "random_rollout_robot_steps,6,6,2,16\nsspg_decisions,6,6,2,8\n"
     "random_rollout_robot_steps,64,64,100,1\nsspg_decisions,64,64,100,1\n"
+)
+#: ppo's small-world figures (a fixed second, 200 robot-steps/s of training, 4/s acting), one
+#: bound of 0.25 s, 3 s for a worker to start and 5 s for the claims, figures and report
+BENCH_COSTS = (
+    "benchmark,method,seconds,per_s,height,width,n_robots,budget_moves\n"
+    "bound_seconds,,0.25,,6,6,2,4\n"
+    "eval_robot_steps,ppo,,4,6,6,2,4\n"
+    "train_seconds,ppo,1,200,6,6,2,4\n"
+    "worker_start_seconds,,3,,,,,\n"
+    "finish_seconds,,5,,,,,\n"
 )
 #: 6×6, 2 robots, 4 moves: 8 robot-steps an episode, 2 episodes a cell, 2 seeds
 ESTIMATE = TINY.replace(
@@ -494,16 +485,20 @@ def test_dry_run_counts_stored_cells_estimates_from_the_bench_and_writes_nothing
     bench.mkdir()
     (bench / "learners.csv").write_text(BENCH_LEARNERS)
     (bench / "env.csv").write_text(BENCH_ENV)
+    (bench / "costs.csv").write_text(BENCH_COSTS)
     before = _tree(tmp_path)
 
-    # per seed: rw 16 steps at 16/s = 1 s, sspg 16 at 8/s = 2 s, ppo 800/100 + 16/16 = 9 s, and
-    # dqn has no training figure
+    # per seed: rw 16 steps at 16/s (env.csv) = 1 s, sspg 16 at 8/s = 2 s, ppo 1 + 800/200 to
+    # train and 16/4 to act = 9 s, and dqn has no training figure: 24 s of cells. The bounds: 2
+    # seeds × 2 episodes, each 0.25 s once per worker that runs one of its 4 cells. Then 3 s of
+    # start-up (the command's own, then the workers') and 5 s of claims, figures and report.
     p = plan(load_spec("estimate"), quick=False, seeds=None, results_dir="results")
     assert len(p.cells) == 8 and p.usable == 0 and p.stored == 0
-    assert p.seconds(workers=1) == (24.0, 24.0, 9.0)
-    assert p.seconds(workers=2) == (12.0, 24.0, 9.0)
-    assert p.seconds(workers=8) == (9.0, 24.0, 9.0)  # never less than the longest cell
-    assert p.missing() == {"dqn training (learners.csv)": 2}
+    assert p.bound_seconds(workers=1) == 1.0 and p.bound_seconds(workers=8) == 4.0
+    assert p.seconds(workers=1) == (36.0, 25.0, 9.0)  # 2 × 3 s: the command's, the workers'
+    assert p.seconds(workers=2) == (24.0, 26.0, 9.0)
+    assert p.seconds(workers=8) == (20.0, 28.0, 9.0)  # never less than the longest cell
+    assert p.missing() == {"dqn training (learners.csv, costs.csv)": 2}
     done = plan(load_spec("tiny"), quick=True, seeds=None, results_dir="results")
     assert done.usable == done.stored == len(done.cells) == 4 and done.to_run == []
     paper = plan(load_spec("tiny"), quick=False, seeds=3, results_dir="results")
@@ -512,8 +507,9 @@ def test_dry_run_counts_stored_cells_estimates_from_the_bench_and_writes_nothing
     assert study_main(["estimate", "--dry-run", "--workers", "2"]) == 0
     out = capsys.readouterr().out
     assert "estimate (test, paper scale): 8 cells" in out and "0 stored and usable, 8 to run" in out
-    assert "estimated wall time with 2 workers: 12 s (cell time 24 s" in out
-    assert "no bench figure for dqn training (learners.csv): 2 cells" in out
+    assert "estimated wall time with 2 workers: 24 s (cell time 26 s" in out
+    assert "no bench figure for dqn training (learners.csv, costs.csv): 2 cells" in out
+    assert "an estimate, not a bound" in out
     assert f"bench learners.csv: {Path('results') / 'bench' / 'learners.csv'}" in out
     assert study_main(["tiny", "--quick", "--dry-run"]) == 0
     assert "4 stored and usable, 0 to run" in capsys.readouterr().out
@@ -532,6 +528,7 @@ def test_all_runs_the_record_in_figure_order_and_leaves_side_studies_out(tmp_pat
         "comparison",
         "distribution",
         "ablation",  # no paper figure: after those that have one, by name
+        "beyond",
         "sensitivity",
         "transfer",
     ]

@@ -1,15 +1,17 @@
 """Move a finished remake of the record (``remake/results``, ``remake/reports``) over the record
-(``results/``, ``reports/``), once every study of the record is finished there by one code version,
-this checkout's.
+(``results/``, ``reports/``), once every study of the record is finished there by this checkout's
+code (each study's ``code_fingerprint`` in its ``meta.json`` is the one today's code gives its
+cells, ``suite.study.fingerprint.study_fingerprints``).
 
     python tools/move_remake.py            # say whether the remake is ready, and what would move
     python tools/move_remake.py --apply    # move it (refused, changing nothing, when not ready)
 
 Moved: for each study ``python -m suite.study all`` runs, ``results/NAME/`` (replaced whole, cells
 and all) and ``reports/NAME.ipynb`` and ``.html``; and the bench's files (``results/bench/``).
-Kept: what the remake does not make (``results/beyond/``, the tools' measurements). Afterwards
-``remake/`` is removed; then run ``python tools/record_table.py --write``, the record's tests
-(``pytest tests/test_record.py``) and commit ``results reports remake README.md`` together.
+Kept: what the remake does not make. Afterwards ``remake/`` is removed; then run
+``python tools/record_table.py --write`` (``docs/RECORD.md`` and the README's headline), the
+record's tests (``pytest tests/test_record.py``) and commit ``results reports remake README.md
+docs/RECORD.md`` together.
 """
 
 from __future__ import annotations
@@ -20,16 +22,25 @@ import shutil
 import sys
 from pathlib import Path
 
-from suite.study.spec import record_studies
-from suite.study.store import code_fingerprint
+from suite.study.fingerprint import study_fingerprints
+from suite.study.spec import expand, load_spec, record_studies
 
 ROOT = Path(__file__).resolve().parents[1]
 #: the bench's files, made by ``python -m suite.bench`` into ``results/bench``
 BENCH = ("env.csv", "learners.csv", "scaling.csv")
 
 
-def problems(root: Path, fingerprint: str) -> list[str]:
-    """Why the remake under ``root / "remake"`` cannot move yet (empty when it can)."""
+def expected_fingerprints() -> dict[str, str]:
+    """Study → the ``code_fingerprint`` this checkout's code gives its paper-scale cells."""
+    return {
+        name: study_fingerprints(expand(load_spec(name), quick=False))["code_fingerprint"]
+        for name in record_studies()
+    }
+
+
+def problems(root: Path, expected: dict[str, str]) -> list[str]:
+    """Why the remake under ``root / "remake"`` cannot move yet (empty when it can); ``expected``:
+    study → the fingerprint today's code gives it (``expected_fingerprints``)."""
     results, reports = root / "remake" / "results", root / "remake" / "reports"
     if not results.is_dir():
         return [f"no remake: {results} does not exist"]
@@ -46,18 +57,18 @@ def problems(root: Path, fingerprint: str) -> list[str]:
             found.append(f"{name}: scale {meta.get('scale')!r}, the record is 'paper'")
         if meta.get("git_dirty") is not False:
             found.append(f"{name}: made from a checkout with uncommitted changes")
-        prints.add(meta.get("code_fingerprint"))
+        if meta.get("code_fingerprint") != expected.get(name):
+            prints.add(name)
         for suffix in (".ipynb", ".html"):
             if not (reports / f"{name}{suffix}").is_file():
                 found.append(f"{name}: no report {reports / (name + suffix)}")
     for file in BENCH:
         if not (results / "bench" / file).is_file():
             found.append(f"bench: no {results / 'bench' / file} (run python -m suite.bench)")
-    if len(prints) > 1:
-        found.append(f"the studies were made by several code versions: {sorted(map(str, prints))}")
-    elif prints and prints != {fingerprint}:
+    if prints:
         found.append(
-            f"the remake was made by code {prints.pop()}, this checkout's suite/ is {fingerprint}"
+            f"made by other code than this checkout's (their code_fingerprint is not the one "
+            f"today's code gives their cells): {sorted(prints)}"
         )
     return found
 
@@ -76,9 +87,9 @@ def plan(root: Path) -> list[tuple[Path, Path]]:
     return moves
 
 
-def apply(root: Path, fingerprint: str) -> list[tuple[Path, Path]]:
+def apply(root: Path, expected: dict[str, str]) -> list[tuple[Path, Path]]:
     """Move the remake over the record; refuse (``SystemExit``, nothing changed) if not ready."""
-    found = problems(root, fingerprint)
+    found = problems(root, expected)
     if found:
         raise SystemExit("the remake cannot move yet:\n  " + "\n  ".join(found))
     moves = plan(root)
@@ -97,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--apply", action="store_true", help="move the remake (default: only say)")
     args = parser.parse_args(argv)
-    fingerprint = code_fingerprint()
+    fingerprint = expected_fingerprints()
     if args.apply:
         moves = apply(ROOT, fingerprint)
         print(f"moved {len(moves)} paths; now: python tools/record_table.py --write")

@@ -1,10 +1,14 @@
-"""The README's record tables, made from the committed record (``results/NAME/meta.json`` and
-``claims.json`` of every study ``python -m suite.study all`` runs).
+"""The record's pages, made from the committed record (``results/NAME/meta.json``, ``claims.json``
+and ``cells/`` of every study ``python -m suite.study all`` runs).
 
-    python tools/record_table.py            # print the tables
-    python tools/record_table.py --write    # replace them in README.md, between the markers
+    python tools/record_table.py            # print docs/RECORD.md and the README's headline
+    python tools/record_table.py --write    # write docs/RECORD.md, and the headline into README.md
 
-``tests/test_record.py`` checks that the README holds exactly what this prints.
+``docs/RECORD.md`` is written whole (the claims with their verdicts, each study's cost, the Fig. 4
+world, which code made the record); the headline goes between the README's
+``<!-- headline:start -->`` and ``<!-- headline:end -->`` markers: for each study, the claims its
+spec names in ``headline``, with their verdicts and the protocol they were reached under.
+``tests/test_record.py`` checks that both hold exactly what this prints.
 """
 
 from __future__ import annotations
@@ -14,14 +18,14 @@ import json
 import sys
 from pathlib import Path
 
-from suite.study.spec import load_spec, record_studies
+from suite.study.spec import StudySpec, load_spec, record_studies
 from suite.study.tables import VERDICT_MARK
 from suite.study.tables import number as _num  # the reports' numbers: 3 significant figures
 
 ROOT = Path(__file__).resolve().parents[1]
-START, END = "<!-- record:start -->", "<!-- record:end -->"
-#: the Fig. 4 world's objectives, from the uncertainty study (fixed starts, trained checkpoints)
-WORLD_START, WORLD_END = "<!-- fig4-world:start -->", "<!-- fig4-world:end -->"
+RECORD = ROOT / "docs" / "RECORD.md"
+README = ROOT / "README.md"
+HEADLINE_START, HEADLINE_END = "<!-- headline:start -->", "<!-- headline:end -->"
 
 
 def _duration(seconds: float) -> str:
@@ -30,33 +34,49 @@ def _duration(seconds: float) -> str:
     return f"{hours} h {minutes:02d} min" if hours else f"{minutes} min {secs:02d} s"
 
 
-def provenance(results: Path) -> str:
-    """Which code made the record (the suite's source fingerprint and the commits the metas
-    name), and whether it is this checkout's code."""
-    from suite.study.store import code_fingerprint
+def audit(results: Path) -> dict[str, dict[str, str | None]]:
+    """Study → stored cell → None if it verifies against this checkout's code (checksum, count,
+    key and the cell's code fingerprint), else why not."""
+    from suite.study.store import CellStore
 
-    prints, commits = set(), []
+    return {
+        name: CellStore(results / name / "cells", create=False).audit()
+        for name in record_studies()
+        if (results / name / "cells").is_dir()
+    }
+
+
+def provenance(results: Path) -> str:
+    """Which code made the record (the commits its metas name) and whether every stored cell
+    verifies against this checkout's code."""
+    commits: list[str] = []
     for name in record_studies():
         meta = results / name / "meta.json"
         if meta.is_file():
-            data = json.loads(meta.read_text())
-            prints.add(data["code_fingerprint"])
-            if data["git_commit"][:7] not in commits:
-                commits.append(data["git_commit"][:7])
-    if not prints:
+            commit = json.loads(meta.read_text())["git_commit"][:7]
+            if commit not in commits:
+                commits.append(commit)
+    if not commits:
         return "*(no study of the record has finished)*"
-    shown = ", ".join(f"`{p}`" for p in sorted(prints))
+    found = audit(results)
+    cells = sum(len(v) for v in found.values())
+    bad = {n: sum(w is not None for w in v.values()) for n, v in found.items()}
+    bad = {n: k for n, k in bad.items() if k}
     line = (
-        f"**Code.** The record was made by the suite source with fingerprint {shown} "
-        f"(`suite.study.store.code_fingerprint`; commit{'s' if len(commits) > 1 else ''} "
-        f"{', '.join(f'`{c}`' for c in commits)}, clean tree). "
+        f"**Code.** The record's cells were made at commit{'s' if len(commits) > 1 else ''} "
+        f"{', '.join(f'`{c}`' for c in commits)} (clean tree). "
     )
-    if prints == {code_fingerprint()}:
-        return line + "It is this checkout's code."
+    if not bad:
+        return line + (
+            f"All {cells:,} stored cells verify against this checkout's code: each cell's "
+            "fingerprint, the canonical source of the modules its computation imports "
+            "(`suite.study.fingerprint`), is the one today's code gives it."
+        )
+    shown = ", ".join(f"{n} {k:,}" for n, k in bad.items())
     return line + (
-        "**This checkout's code has changed since**, so the record does not show what the code "
-        "does now; `python -m suite.study all --workers 2` remakes it (stored cells made by other "
-        "code run again)."
+        f"**{sum(bad.values()):,} of {cells:,} stored cells do not verify against this "
+        f"checkout's code** ({shown}): the record does not show what the code does now; "
+        "`python -m suite.study all --workers 2` reruns those cells."
     )
 
 
@@ -83,11 +103,32 @@ def _value(claim: dict) -> str:
     return f"{_num(claim['value'])}{interval}"
 
 
+def protocol(spec: StudySpec) -> str:
+    """Under which protocol a study's verdicts were reached: its start cells, how its learners
+    act when judged, and how many seeds and evaluation episodes."""
+    starts = spec.world.get("starts", "random")
+    where = "fixed starts (one world)" if starts == "fixed" else f"{starts} starts"
+    scale = spec.scale(False)
+    judged = ""
+    if spec.kind == "evaluate" and any(_learns(m) for m in scale.methods):
+        judged = "learners act greedily with their trained policy (no best-of-N)"
+    count = f"{scale.seeds} seeds"
+    if spec.kind == "evaluate":
+        count += f" × {scale.episodes} episode{'s' if scale.episodes != 1 else ''}"
+    return "; ".join(p for p in (where, judged, count) if p)
+
+
+def _learns(method: str) -> bool:
+    from suite.methods import METHODS
+
+    return method in METHODS and METHODS[method].learns
+
+
 def tables(results: Path) -> str:
-    """The two markdown tables: the claims with their verdicts, then each study's cost; then
-    which code made them. A study of a paper figure shows every claim; a study beyond the paper
-    (no figure) shows its summary claims only, each with how its settings came out (every
-    setting's claim is in its ``claims.json`` and report)."""
+    """The two markdown tables: the claims with their verdicts, then each study's cost. A study
+    of a paper figure shows every claim; a study beyond the paper (no figure) shows its summary
+    claims only, each with how its settings came out (every setting's claim is in its
+    ``claims.json`` and report)."""
     claims_rows, cost_rows = [], []
     for name in record_studies():
         spec = load_spec(name)
@@ -130,11 +171,9 @@ def tables(results: Path) -> str:
             "|---|---|---|---|---:|---|",
             *claims_rows,
             "",
-            "| study | wall time on this machine | cells | redo it |",
+            "| study | wall time on the machine that made it | cells | redo it |",
             "|---|---|---:|---|",
             *cost_rows,
-            "",
-            provenance(results),
         ]
     )
 
@@ -145,7 +184,7 @@ def world_table(results: Path) -> str:
     95% Hall interval, and the ratio to SSPG's mean."""
     import pandas as pd
 
-    from suite.aggregate import label_of
+    from suite.labels import label_of
     from suite.stats import mean_ci
 
     path = results / "uncertainty" / "rows.csv.gz"
@@ -176,6 +215,68 @@ def world_table(results: Path) -> str:
     return "\n".join(lines)
 
 
+def headline(results: Path) -> str:
+    """The README's headline: per study of the record, the claims its spec names in
+    ``headline``, each with its value, its verdict and the protocol behind it."""
+    lines = [
+        "| study | protocol | claim | the suite finds | verdict |",
+        "|---|---|---|---|---|",
+    ]
+    for name in record_studies():
+        spec = load_spec(name)
+        path = results / name / "claims.json"
+        first = f"{spec.figure} `{name}`" if spec.figure else f"`{name}` (beyond the paper)"
+        if not path.is_file():
+            lines.append(f"| {first} | {protocol(spec)} | *(not finished)* | | |")
+            continue
+        by_text = {c["claim"]: c for c in json.loads(path.read_text())}
+        for i, text in enumerate(spec.headline):
+            claim = by_text.get(text)
+            if claim is None:
+                raise SystemExit(f"{name}: headline claim {text!r} is not in {path}")
+            mark = VERDICT_MARK.get(claim["verdict"], claim["verdict"])
+            lines.append(
+                f"| {first if i == 0 else ''} | {protocol(spec) if i == 0 else ''} | "
+                f"{claim['claim']} | {_value(claim)} | {mark} |"
+            )
+    return "\n".join(lines)
+
+
+def record_page(results: Path) -> str:
+    """The whole of ``docs/RECORD.md``."""
+    return "\n".join(
+        [
+            "# The paper-scale record",
+            "",
+            "<!-- Written by `python tools/record_table.py --write` from the committed record; "
+            "tests/test_record.py checks it. Do not edit by hand. -->",
+            "",
+            "Every study `python -m suite.study all` runs is committed at its `[paper]` scale: "
+            "`results/NAME/` holds `rows.csv.gz`, `meta.json`, `claims.json`, the figures (PNG "
+            "and PDF) and the cell store `cells/` (a rerun resumes from it and reruns nothing "
+            "that verifies), and [`reports/NAME.html`](../reports/) is the executed report, with "
+            "where the study departs from the paper. Verdicts: ✓ confirmed (the statistic's 95% "
+            "interval lies on the claimed side of the threshold), ✗ refuted (wholly on the other "
+            "side), ? inconclusive (it straddles it); see [studies](studies.md#claims-as-data).",
+            "",
+            provenance(results),
+            "",
+            "## The claims",
+            "",
+            tables(results),
+            "",
+            "## The Fig. 4 world",
+            "",
+            "Team objective (nats) on the world of the paper's Fig. 2 and 4 (19×19, 7 robots, "
+            "budget 40%, fixed starts), from the `uncertainty` study: each seed's objective, the "
+            "mean over seeds with its 95% Hall interval, and the mean over SSPG's.",
+            "",
+            world_table(results),
+            "",
+        ]
+    )
+
+
 def _replace(body: str, start: str, end: str, text: str) -> str:
     if start not in body or end not in body:
         raise SystemExit(f"README.md: no {start} … {end} markers")
@@ -184,18 +285,23 @@ def _replace(body: str, start: str, end: str, text: str) -> str:
     return f"{head}{start}\n{text}\n{end}{tail}"
 
 
+def held_headline(readme: str) -> str:
+    """What the README holds between the headline markers."""
+    return readme.split(HEADLINE_START, 1)[1].split(HEADLINE_END, 1)[0].strip()
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--results", default=str(ROOT / "results"))
-    parser.add_argument("--write", action="store_true", help="replace the tables in README.md")
+    parser.add_argument("--write", action="store_true", help="write docs/RECORD.md and README.md")
     args = parser.parse_args(argv)
-    text, world = tables(Path(args.results)), world_table(Path(args.results))
+    results = Path(args.results)
+    page, head = record_page(results), headline(results)
     if not args.write:
-        print(f"{text}\n\n{world}")
+        print(f"{page}\n\n{head}")
         return 0
-    readme = ROOT / "README.md"
-    body = _replace(readme.read_text(), START, END, text)
-    readme.write_text(_replace(body, WORLD_START, WORLD_END, world))
+    RECORD.write_text(page)
+    README.write_text(_replace(README.read_text(), HEADLINE_START, HEADLINE_END, head))
     return 0
 
 

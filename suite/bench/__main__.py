@@ -1,4 +1,4 @@
-"""python -m suite.bench {env,learners} [--quick] [--out-dir results/bench]"""
+"""python -m suite.bench {env,learners,costs} [--quick] [--out-dir results/bench]"""
 
 from __future__ import annotations
 
@@ -14,8 +14,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument(
         "what",
-        choices=["env", "learners"],
-        help="env: world throughput vs the naive reference; learners: training throughput",
+        choices=["env", "learners", "costs"],
+        help="env: world throughput vs the naive reference; learners: training throughput; "
+        "costs: the parts of a cell and a study the dry run estimates (bounds, evaluation, "
+        "training set-up, worker start, report)",
     )
     parser.add_argument(
         "--quick", action="store_true", help="small worlds and few steps (a smoke run)"
@@ -29,8 +31,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     limit_threads()
     if args.what == "env":
         from suite.bench import env as bench
-    else:
+    elif args.what == "learners":
         from suite.bench import learners as bench  # type: ignore[no-redef]
+    else:
+        from suite.bench import costs as bench  # type: ignore[no-redef]
     table = bench.run(quick=args.quick, out_dir=args.out_dir)
     print(bench.format_table(table))
     return 0

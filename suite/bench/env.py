@@ -23,10 +23,10 @@ import pandas as pd
 
 from suite.env import EnvConfig, InfoSamplingEnv
 from suite.env.batch import can_vectorise
-from suite.evaluate import method_rng
 from suite.gp import reference
 from suite.io import write_csv_atomic
 from suite.methods import make
+from suite.seeding import method_rng
 
 
 @dataclass(frozen=True)

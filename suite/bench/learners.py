@@ -19,6 +19,7 @@ from suite.aggregate import line_fit
 from suite.env import EnvConfig, InfoSamplingEnv
 from suite.io import write_csv_atomic
 from suite.methods import METHODS
+from suite.methods import learner as learner_class
 from suite.methods.callbacks import PhaseTimer
 from suite.vecenv import MeanFieldVecEnv
 
@@ -102,11 +103,11 @@ def run(quick: bool = False, out_dir: str | Path = "results/bench") -> pd.DataFr
     timesteps = 1_000 if quick else 30_000
     rows = []
     for name in sorted(n for n, cls in METHODS.items() if cls.learns):
-        cls = METHODS[name]
+        cls = learner_class(name)
         world = config if cls.obs_modes is None else config.replace(obs_mode=cls.obs_modes[0])
         timer = PhaseTimer()
         start = time.perf_counter()
-        learner = cls.train(world, timesteps, seed=0, callback=timer)  # type: ignore[attr-defined]
+        learner = cls.train(world, timesteps, seed=0, callback=timer)
         seconds = time.perf_counter() - start
         done = int(learner.info["timesteps"])
         rows.append(

@@ -20,6 +20,7 @@ import numpy as np
 
 from suite.env.config import MOVES, EnvConfig, require_int
 from suite.env.env import InfoSamplingEnv, gain_scale, prior_of
+from suite.env.inputs import obs_mode
 from suite.env.rules import (
     draw_starts,
     greedy_choice,
@@ -32,6 +33,7 @@ from suite.env.rules import (
 from suite.gp import ConditioningError, mutual_information
 from suite.gp.batched import BatchedInformationState, factor_block, singular
 from suite.gp.prior import DENSE_CELLS
+from suite.seeding import world_rng
 
 _MOVES = np.array(MOVES, dtype=np.int64)
 
@@ -170,7 +172,7 @@ class VectorisedWorlds(WorldBatch):
         self._rngs: list[np.random.Generator | None] = [None] * self.n_worlds
         self.prior = prior_of(config)
         self._state = BatchedInformationState(
-            self.prior, config.reward, self.n_worlds, self.n_robots * (self.budget + 1)
+            self.prior, config.reward, self.n_worlds, config.visits_per_episode
         )
         self._prior_std = float(np.sqrt(self.prior.covariance_diag[0]))
         self._gain_scale = gain_scale(self.prior)
@@ -185,9 +187,9 @@ class VectorisedWorlds(WorldBatch):
         starts = np.empty((self.n_worlds, self.n_robots), dtype=np.int64)
         for w, seed in enumerate(seeds):  # the same draws as InfoSamplingEnv.reset
             if seed is not None:
-                self._rngs[w] = np.random.default_rng(seed)
+                self._rngs[w] = world_rng(seed)
             elif self._rngs[w] is None:
-                self._rngs[w] = np.random.default_rng()
+                self._rngs[w] = world_rng(None)
             rng = self._rngs[w]
             assert rng is not None
             starts[w] = draw_starts(self.config, rng)
@@ -282,7 +284,8 @@ class VectorisedWorlds(WorldBatch):
     def _observations(self) -> np.ndarray:
         cfg = self.config
         std = visited = None
-        if cfg.obs_mode != "paper":
+        mode = obs_mode(cfg.obs_mode)
+        if mode.reads_gp:
             e = self.n_worlds
             var = self._state.posterior_variance().reshape(e, cfg.height, cfg.width)
             visited = self._state.visited.reshape(e, cfg.height, cfg.width)
@@ -294,10 +297,10 @@ class VectorisedWorlds(WorldBatch):
                 )
             std = np.sqrt(np.where(visited, 0.0, var)) / self._prior_std
         gains = None
-        if cfg.obs_mode == "gains":
+        if mode.gains == "plain":
             cells, ok = move_targets(cfg, self._positions)
             gains = move_gain_features(self._state.gains(cells, ok), ok, self._gain_scale)
-        elif cfg.obs_mode == "team_gains":
+        elif mode.gains == "team":
             gains = team_gain_features(*self._team_gains(), self._gain_scale)
         return observations(cfg, self._positions, self._timestep, std, visited, gains)
 

@@ -11,14 +11,9 @@ import os
 from dataclasses import dataclass
 from typing import Any, Union
 
+from suite.env import inputs
 from suite.gp.information import REWARDS
 
-OBS_MODES = ("paper", "local", "global", "gains", "team_gains")
-#: the inputs that carry the (2k+1)² patches
-PATCH_MODES = ("local", "gains", "team_gains")
-#: the inputs that carry the 8 moves' one-step gains (``team_gains``: after the moves deterministic
-#: SSPG would give the robots before this one in the same timestep)
-GAIN_MODES = ("gains", "team_gains")
 START_MODES = ("random", "fixed")
 #: (drow, dcol) of the 8 actions, in index order N, NE, E, SE, S, SW, W, NW.
 MOVES = ((-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1))
@@ -105,8 +100,9 @@ class EnvConfig:
     start_seed: int = 0
     """Seed of the start cells when ``starts="fixed"``."""
     obs_mode: str = "paper"
-    """``paper`` (own position, budget left), ``local`` (+ patches), ``global`` (+ whole std map),
-    ``gains`` (+ patches and the one-step gain of each of the 8 moves)."""
+    """The learner input, one of ``suite.env.inputs.INPUTS``: ``paper`` (own position, budget
+    left), ``local`` (+ patches), ``global`` (+ whole std map), ``gains`` and ``team_gains``
+    (+ patches and the 8 moves' one-step gains)."""
     patch_radius: int = 2
     """k of the (2k+1)² patches of ``obs_mode="local"`` and ``"gains"``."""
 
@@ -137,8 +133,7 @@ class EnvConfig:
         _require_positive("nugget", self.nugget, 1)
         if self.reward not in REWARDS:
             raise ValueError(f"reward must be one of {REWARDS}, got {self.reward!r}")
-        if self.obs_mode not in OBS_MODES:
-            raise ValueError(f"obs_mode must be one of {OBS_MODES}, got {self.obs_mode!r}")
+        inputs.obs_mode(self.obs_mode)  # one of the registered inputs (suite.env.inputs)
         require_int("patch_radius", self.patch_radius, 0)
         require_int("start_seed", self.start_seed, 0)
         object.__setattr__(self, "starts", self._checked_starts(self.starts))
@@ -195,16 +190,12 @@ class EnvConfig:
         """Bytes one world's GP state takes: per conditioner (the covariance's, and the
         precision's for ``mi_gain``) two N × C and two C × C float64 arrays, C = the cells an
         episode can visit; the dense prior on small grids; a step's observations."""
-        n, cap = self.n_cells, min(self.n_robots * (self.budget_moves + 1), self.n_cells)
+        n, cap = self.n_cells, min(self.visits_per_episode, self.n_cells)
         conditioners = 2 if self.reward == "mi_gain" else 1
         total = conditioners * 8 * (2 * n * cap + 2 * cap * cap)
         if n <= 1024:  # suite.gp.prior.DENSE_CELLS: Σ and Λ kept dense
             total += 2 * 8 * n * n
-        per_robot = 3 + (
-            2 * (2 * self.patch_radius + 1) ** 2 if self.obs_mode in PATCH_MODES else 0
-        )
-        per_robot += 8 if self.obs_mode in GAIN_MODES else 0
-        per_robot += n if self.obs_mode == "global" else 0
+        per_robot = inputs.obs_mode(self.obs_mode).dim(self)
         return int(total + 8 * 4 * self.n_robots * per_robot)
 
     @property
@@ -219,6 +210,17 @@ class EnvConfig:
             return self.budget
         assert self.budget_pct is not None
         return max(1, round(self.budget_pct / 100.0 * self.n_cells / self.n_robots))
+
+    @property
+    def robot_steps_per_episode(self) -> int:
+        """Robot-steps of one team episode (SB3's timesteps): ``n_robots × budget_moves``."""
+        return self.n_robots * self.budget_moves
+
+    @property
+    def visits_per_episode(self) -> int:
+        """Cells a team episode visits at most, the start cells included: the capacity of its GP
+        state, ``n_robots × (budget_moves + 1)``."""
+        return self.n_robots * (self.budget_moves + 1)
 
     def replace(self, **changes: Any) -> EnvConfig:
         """A copy with fields changed (``budget`` and ``budget_pct`` replace each other)."""

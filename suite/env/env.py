@@ -18,6 +18,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from suite.env.config import MOVES, EnvConfig
+from suite.env.inputs import obs_mode
 from suite.env.rules import (
     draw_starts,
     greedy_choice,
@@ -28,6 +29,7 @@ from suite.env.rules import (
     team_gain_features,
 )
 from suite.gp import ConditioningError, GridPrior, InformationState, mutual_information
+from suite.seeding import action_space_seed, world_rng
 
 _MOVES = np.array(MOVES, dtype=np.int64)
 
@@ -82,9 +84,7 @@ class InfoSamplingEnv(ParallelEnv):
         self.possible_agents = [f"robot_{i}" for i in range(cfg.n_robots)]
         self.agents: list[str] = []
         self._index = {agent: i for i, agent in enumerate(self.possible_agents)}
-        self._state = InformationState(
-            self.prior, cfg.reward, capacity=cfg.n_robots * (self.budget + 1)
-        )
+        self._state = InformationState(self.prior, cfg.reward, capacity=cfg.visits_per_episode)
         self._prior_std = float(np.sqrt(self.prior.covariance_diag[0]))
         self._gain_scale = gain_scale(self.prior)
         obs_space = spaces.Box(0.0, 1.0, shape=(observation_dim(cfg),), dtype=np.float32)
@@ -116,11 +116,11 @@ class InfoSamplingEnv(ParallelEnv):
     def reset_team(self, seed: int | None = None) -> np.ndarray:
         """The array form of ``reset`` for learners: observations (n, d) float32."""
         if seed is not None:
-            self._np_random = np.random.default_rng(seed)
+            self._np_random = world_rng(seed)
             for i, agent in enumerate(self.possible_agents):
-                self._action_spaces[agent].seed(seed + i)
+                self._action_spaces[agent].seed(action_space_seed(seed, i))
         elif self._np_random is None:
-            self._np_random = np.random.default_rng()
+            self._np_random = world_rng(None)
         cfg = self.config
         cells = draw_starts(cfg, self._np_random)
         self.positions = np.stack(np.divmod(cells, self.width), axis=1).astype(np.int64)
@@ -215,12 +215,13 @@ class InfoSamplingEnv(ParallelEnv):
     # ------------------------------------------------------------------------- observations
     def _observation_array(self) -> np.ndarray:
         std = visited = gains = None
-        if self.config.obs_mode != "paper":
+        mode = obs_mode(self.config.obs_mode)
+        if mode.reads_gp:
             std = (self.posterior_std() / self._prior_std)[None]
             visited = self.visited_mask()[None]
-        if self.config.obs_mode == "gains":
+        if mode.gains == "plain":
             gains = move_gain_features(*self._gains(), self._gain_scale)[None]
-        elif self.config.obs_mode == "team_gains":
+        elif mode.gains == "team":
             gains = team_gain_features(*self._team_gains(), self._gain_scale)[None]
         return observations(self.config, self.positions[None], self.timestep, std, visited, gains)[
             0

@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from suite.env.config import GAIN_MODES, MOVES, PATCH_MODES, EnvConfig
+from suite.env.config import MOVES, EnvConfig
+from suite.env.inputs import obs_mode
+from suite.seeding import fixed_start_rng
 
 
 def draw_starts(config: EnvConfig, rng: np.random.Generator) -> np.ndarray:
@@ -18,7 +20,7 @@ def draw_starts(config: EnvConfig, rng: np.random.Generator) -> np.ndarray:
     if config.starts == "random":
         return rng.choice(config.n_cells, size=config.n_robots, replace=False)
     if config.starts == "fixed":
-        return np.random.default_rng(config.start_seed).choice(
+        return fixed_start_rng(config.start_seed).choice(
             config.n_cells, size=config.n_robots, replace=False
         )
     assert not isinstance(config.starts, str)
@@ -26,17 +28,9 @@ def draw_starts(config: EnvConfig, rng: np.random.Generator) -> np.ndarray:
 
 
 def observation_dim(config: EnvConfig) -> int:
-    """Length of one robot's observation: own cell (2), budget left (1) and the GP features of
-    ``obs_mode`` (two (2k+1)² patches for ``local``, the whole map for ``global``, the patches and
-    the 8 moves' one-step gains for ``gains`` and ``team_gains``)."""
-    n = 3
-    if config.obs_mode in PATCH_MODES:
-        n += 2 * (2 * config.patch_radius + 1) ** 2
-    if config.obs_mode in GAIN_MODES:
-        n += len(MOVES)
-    elif config.obs_mode == "global":
-        n += config.n_cells
-    return n
+    """Length of one robot's observation: own cell (2), budget left (1) and the blocks of its
+    input (``suite.env.inputs``: two (2k+1)² patches, the whole map, the 8 moves' gains)."""
+    return obs_mode(config.obs_mode).dim(config)
 
 
 def observations(
@@ -52,17 +46,18 @@ def observations(
     :param positions: (E, n, 2) cells (row, col).
     :param timestep: moves made so far (the same in every world).
     :param std: (E, height, width) posterior standard deviation over the prior's (0 at visited
-        cells); needed unless ``obs_mode="paper"``.
-    :param visited: (E, height, width) visited cells; needed for ``obs_mode="local"``.
-    :param gains: (E, n, 8) each robot's move gains over the prior's best single-cell gain,
-        in [0, 1] (``move_gain_features``); needed for ``obs_mode`` in ``GAIN_MODES``.
+        cells); needed for an input with patches or the global map.
+    :param visited: (E, height, width) visited cells; needed for an input with patches.
+    :param gains: (E, n, 8) each robot's move features (``move_gain_features`` or
+        ``team_gain_features``); needed for an input with gains.
     """
     cfg = config
+    mode = obs_mode(cfg.obs_mode)
     e, n = positions.shape[:2]
     scale = np.array([max(cfg.height - 1, 1), max(cfg.width - 1, 1)], dtype=np.float64)
     left = (cfg.budget_moves - timestep) / cfg.budget_moves
     parts = [positions / scale, np.full((e, n, 1), left)]
-    if cfg.obs_mode in PATCH_MODES:
+    if mode.patches:
         assert std is not None and visited is not None
         k = cfg.patch_radius
         size = 2 * k + 1
@@ -76,10 +71,10 @@ def observations(
             std_pad[worlds, rows, cols].reshape(e, n, -1),
             vis_pad[worlds, rows, cols].reshape(e, n, -1),
         ]
-    elif cfg.obs_mode == "global":
+    if mode.global_map:
         assert std is not None
         parts.append(np.broadcast_to(std.reshape(e, 1, -1), (e, n, cfg.n_cells)))
-    if cfg.obs_mode in GAIN_MODES:
+    if mode.gains is not None:
         assert gains is not None
         parts.append(gains)
     return np.concatenate(parts, axis=-1).astype(np.float32)

@@ -16,9 +16,19 @@ from suite.methods import (  # noqa: F401
     rw,
     sspg,
 )
-from suite.methods.base import METHODS, Budget, Method, make, register
+from suite.methods.base import METHODS, Budget, Learner, Method, learner, make, register
 from suite.methods.plugins import ENTRY_POINT_GROUP, load_plugins
 
 load_plugins()
 
-__all__ = ["ENTRY_POINT_GROUP", "METHODS", "Budget", "Method", "load_plugins", "make", "register"]
+__all__ = [
+    "ENTRY_POINT_GROUP",
+    "METHODS",
+    "Budget",
+    "Learner",
+    "Method",
+    "learner",
+    "load_plugins",
+    "make",
+    "register",
+]

@@ -3,14 +3,19 @@
 from __future__ import annotations
 
 import math
+import os
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 
 from suite.env import EnvConfig, InfoSamplingEnv
+from suite.looks import Family, Style
+from suite.meanfield import MeanFieldConfig
+from suite.seeding import unseeded_rng
 
 
 class Method(ABC):
@@ -26,8 +31,17 @@ class Method(ABC):
     name: ClassVar[str] = ""
     #: one-line description, listed by ``--help`` of ``suite.evaluate`` and ``suite.train``
     summary: ClassVar[str] = ""
-    #: trains before it acts (and then needs ``--model``)
+    #: how figures, tables and claims name it ("SSPG"; a learner's label adds its input)
+    display: ClassVar[str] = ""
+    #: its look in every figure: a ``Style`` (a heuristic) or a ``Family`` (a learner, whose
+    #: inputs pick a shade, line style and fill); None: a stable fallback
+    style: ClassVar[Style | Family | None] = None
+    #: one of our extensions, not a method of the paper (its claims say "[beyond the paper]")
+    beyond_paper: ClassVar[bool] = False
+    #: trains before it acts (and then needs ``--model``): set by ``Learner``
     learns: ClassVar[bool] = False
+    #: the unit a learner trains in (``Learner.trains_in``); None for a method that does not learn
+    trains_in: ClassVar[str | None] = None
     #: keeps a stored solution (the best training episode) that can be replayed
     stores_solution: ClassVar[bool] = False
     #: the inputs (``obs_mode``) a learner can train on; None: any
@@ -37,20 +51,91 @@ class Method(ABC):
         if kwargs:
             raise ValueError(f"method {self.name!r} takes no options, got {sorted(kwargs)}")
         self.config = config
-        self.rng = np.random.default_rng(0)
+        self.rng = unseeded_rng()
 
     def reset(self, env: InfoSamplingEnv, rng: np.random.Generator) -> None:
         """Start an episode of ``env`` (already reset) with the episode's generator."""
         self.rng = rng
 
     @classmethod
-    def load(cls, path: str, config: EnvConfig) -> Method:
-        """A trained method from ``path`` (learning methods override this)."""
+    def load(cls, path: str | os.PathLike, config: EnvConfig, solution: str = "policy") -> Method:
+        """A trained method from ``path`` (learners override this)."""
         raise ValueError(f"method {cls.name!r} does not learn and has no model to load")
 
     @abstractmethod
     def act(self, env: InfoSamplingEnv, observations: dict[str, np.ndarray]) -> dict[str, int]:
         """One action per live agent, in ``env.agents`` order."""
+
+
+class Learner(Method):
+    """A method that trains before it acts: the one surface of every learner, SB3's.
+
+    ``train`` (a classmethod: a new trained learner), ``save`` and ``load`` (``model.zip`` and the
+    ``config.json`` beside it), ``at_checkpoint`` (the same run's policy as it was at a point of
+    its budget) and ``moved_to`` (the trained policy acting in another world of the same input).
+    ``suite.methods.sb3_common.SB3Learner`` implements it over Stable-Baselines3 algorithms, and
+    ``mf_lstm_dqn`` over its own.
+    """
+
+    learns: ClassVar[bool] = True
+    #: the defaults of every option ``train``'s ``hyperparameters`` may set
+    hyperparameters: ClassVar[dict[str, Any]] = {}
+    #: the unit it trains in: ``"robot_steps"`` (SB3's) or ``"episodes"`` (whole team episodes;
+    #: a study gives it ``train_episodes``, the others ``train_timesteps``)
+    trains_in: ClassVar[str] = "robot_steps"
+    #: what ``config.json`` records of the training run (world, options, budget, provenance)
+    info: dict[str, Any]
+
+    @classmethod
+    @abstractmethod
+    def train(
+        cls,
+        config: EnvConfig,
+        budget: BudgetLike,
+        seed: int,
+        out_dir: str | os.PathLike | None = None,
+        progress_bar: bool = False,
+        hyperparameters: dict[str, Any] | None = None,
+        meanfield: MeanFieldConfig | None = None,
+        n_worlds: int | None = None,
+        callback: Any = None,
+        checkpoints: Sequence[int] = (),
+    ) -> Learner:
+        """Train a new policy in ``config``'s world for ``budget`` (robot-steps or episodes) and,
+        with ``out_dir``, save it there; ``callback``: SB3 callbacks; ``checkpoints``: points of
+        the budget (in its unit) at which to keep the policy (``at_checkpoint``)."""
+
+    @classmethod
+    @abstractmethod
+    def load(cls, path: str | os.PathLike, config: EnvConfig, solution: str = "policy") -> Learner:
+        """A trained learner from ``path`` (``model.zip``), to act in ``config``'s world;
+        ``solution="best_episode"`` replays the stored best training episode where the learner
+        keeps one (``stores_solution``)."""
+
+    @abstractmethod
+    def save(self, out_dir: str | os.PathLike) -> Path:
+        """Write ``out_dir/model.zip`` and ``out_dir/config.json``; returns the model's path."""
+
+    @abstractmethod
+    def at_checkpoint(self, point: int) -> Learner:
+        """This run's policy as it was at checkpoint ``point`` (one of ``train``'s)."""
+
+    @abstractmethod
+    def moved_to(self, config: EnvConfig) -> Learner:
+        """This trained policy acting in ``config`` (another team size, say)."""
+
+    @classmethod
+    def seconds_per_episode(
+        cls,
+        config: EnvConfig,
+        warmup_episodes: int,
+        timed_episodes: int,
+        seed: int = 0,
+        hyperparameters: dict[str, Any] | None = None,
+    ) -> float:
+        """Wall seconds per training episode once training runs (the scaling study's measure);
+        a learner that trains in whole episodes implements it."""
+        raise ValueError(f"method {cls.name!r} does not time its training per episode")
 
 
 @dataclass(frozen=True)
@@ -103,13 +188,10 @@ class Budget:
         """The budget in its own unit."""
         return int(self.episodes if self.episodes is not None else self.robot_steps)  # type: ignore[arg-type]
 
-    def steps_per_episode(self, config: EnvConfig) -> int:
-        return config.n_robots * config.budget_moves
-
     def to_robot_steps(self, config: EnvConfig, value: int | None = None) -> int:
         """``value`` (default: the budget) of this budget's unit, in robot-steps."""
         value = self.value if value is None else int(value)
-        return value * self.steps_per_episode(config) if self.unit == "episodes" else value
+        return value * config.robot_steps_per_episode if self.unit == "episodes" else value
 
     def to_episodes(self, config: EnvConfig, value: int | None = None) -> int:
         """``value`` (default: the budget) of this budget's unit, in whole team episodes (rounded
@@ -117,7 +199,7 @@ class Budget:
         value = self.value if value is None else int(value)
         if self.unit == "episodes":
             return value
-        return math.ceil(value / self.steps_per_episode(config))
+        return math.ceil(value / config.robot_steps_per_episode)
 
     def to_dict(self) -> dict[str, int]:
         return {self.unit: self.value}
@@ -128,6 +210,10 @@ BudgetLike = Budget | int | Mapping[str, int]
 
 
 METHODS: dict[str, type[Method]] = {}
+#: the method every figure and claim measures the others against: the paper's strongest baseline
+REFERENCE = "sspg"
+#: the paper's own learner: what the convergence and scaling studies train
+PAPER_METHOD = "mf_lstm_dqn"
 
 
 def register(cls: type[Method]) -> type[Method]:
@@ -138,7 +224,33 @@ def register(cls: type[Method]) -> type[Method]:
         raise ValueError(f"method {cls.name!r} has no summary (one line for --help and reports)")
     if cls.name in METHODS and METHODS[cls.name] is not cls:
         raise ValueError(f"method name {cls.name!r} is already registered")
+    if cls.learns and not issubclass(cls, Learner):
+        raise ValueError(
+            f"method {cls.name!r} learns: it must subclass suite.methods.Learner (train, load, "
+            "save, at_checkpoint, moved_to)"
+        )
+    # a look is the class's own: one inherited from a registered parent would be that method's
+    if not vars(cls).get("display"):
+        cls.display = cls.name
+    if "style" not in vars(cls):
+        cls.style = None
+    for other in METHODS.values():
+        if other is cls:
+            continue
+        if other.display == cls.display:
+            raise ValueError(f"method {cls.name!r}: display {cls.display!r} is {other.name!r}'s")
+        if cls.style is not None and other.style == cls.style:
+            raise ValueError(f"method {cls.name!r}: its style is {other.name!r}'s")
     METHODS[cls.name] = cls
+    return cls
+
+
+def learner(name: str) -> type[Learner]:
+    """The registered learner ``name``; ValueError naming the learners if it is not one."""
+    cls = METHODS.get(name)
+    if cls is None or not issubclass(cls, Learner):
+        known = sorted(m for m, c in METHODS.items() if issubclass(c, Learner))
+        raise ValueError(f"method must be a learner, one of {known}, got {name!r}")
     return cls
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from stable_baselines3 import DQN
 
+from suite.looks import Family
 from suite.methods.base import register
 from suite.methods.sb3_common import SB3Learner
 
@@ -11,6 +12,8 @@ from suite.methods.sb3_common import SB3Learner
 @register
 class DQNLearner(SB3Learner):
     name = "dqn"
+    display = "DQN"
+    style = Family("#00745A", "#4CC3A2", "^")  # bluish green, dark and light
     summary = "DQN (SB3), one Q-network shared by all robots, mean action in the observation"
     algorithm = DQN
     hyperparameters = {

@@ -27,6 +27,7 @@ import torch as th
 
 from suite.env.config import require_int
 from suite.methods.rollout import Rollout
+from suite.seeding import round_seed, unseeded_rng
 from suite.vecenv import MeanFieldVecEnv
 
 #: experts: name → options of ``rollout``
@@ -118,7 +119,7 @@ def _play(
     for _ in range(-(-episodes // e)):  # whole batches: every world plays an episode
         obs = np.asarray(venv.reset())
         for m, world in zip(experts, venv.worlds):
-            m.reset(world, np.random.default_rng(0))  # type: ignore[arg-type]
+            m.reset(world, unseeded_rng())  # type: ignore[arg-type]
         step_obs: list[np.ndarray] = []
         step_act: list[np.ndarray] = []
         step_rew: list[np.ndarray] = []
@@ -171,7 +172,7 @@ def warm_start(
     demos = demonstrations(venv, options.expert, options.episodes, gamma)
     expert_mean = float(demos["team_returns"].mean())
     seconds = time.perf_counter() - start
-    stats = behaviour_clone(policy, demos, options, seed)
+    stats = behaviour_clone(policy, demos, options, round_seed(seed, 0))
     by_round = []
     for r in range(options.dagger_rounds):
         t0 = time.perf_counter()
@@ -179,7 +180,7 @@ def warm_start(
         seconds += time.perf_counter() - t0
         by_round.append(float(new["team_returns"].mean()))
         demos = {k: np.concatenate([demos[k], new[k]]) for k in demos}
-        stats = behaviour_clone(policy, demos, options, seed + 1 + r)
+        stats = behaviour_clone(policy, demos, options, round_seed(seed, r + 1))
     return {
         "expert": options.expert,
         "episodes": int(len(demos["team_returns"])),

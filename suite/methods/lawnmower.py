@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from suite.env import MOVES, EnvConfig, InfoSamplingEnv
+from suite.looks import Style
 from suite.methods.base import Method, register
 
 _MOVE_INDEX = {move: i for i, move in enumerate(MOVES)}
@@ -40,6 +41,8 @@ def _step_towards(src: tuple[int, int], dst: tuple[int, int]) -> int:
 @register
 class Lawnmower(Method):
     name = "lawnmower"
+    display = "Lawnmower"
+    style = Style("#CC79A7", "*", (0, (5, 1.5, 1, 1.5, 1, 1.5)))
     summary = "lawnmower: one strip per robot, swept boustrophedon-style"
 
     def reset(self, env: InfoSamplingEnv, rng: np.random.Generator) -> None:

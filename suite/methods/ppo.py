@@ -16,6 +16,7 @@ from torch import nn
 from suite.env import EnvConfig
 from suite.env.config import MOVES
 from suite.env.rules import observation_dim
+from suite.looks import Family
 from suite.methods.base import register
 from suite.methods.imitation import Imitation, warm_start
 from suite.methods.sb3_common import SB3Learner
@@ -25,6 +26,8 @@ from suite.vecenv import MeanFieldVecEnv
 @register
 class PPOLearner(SB3Learner):
     name = "ppo"
+    display = "PPO"
+    style = Family("#D55E00", "#E69F00", "s")  # vermillion, orange
     summary = "PPO (SB3), one MLP policy shared by all robots, mean action in the observation"
     algorithm = PPO
     hyperparameters = {
@@ -46,6 +49,9 @@ class PPOImitation(PPOLearner):
     demonstrations are extra work beyond the RL budget; ``config.json`` records it."""
 
     name = "ppo_imitation"
+    display = "PPO+imitation"
+    style = Family("#7F2D00", "#F2B45C", "d")  # PPO's family, darker and paler
+    beyond_paper = True
     summary = (
         "PPO warm-started by behaviour cloning of the rollout planner (policy and critic), then "
         "trained as ppo"
@@ -143,6 +149,9 @@ class PPOResidual(PPOLearner):
     sharply the untrained policy prefers the move of largest feature (features lie in [0, 1])."""
 
     name = "ppo_residual"
+    display = "PPO-residual"
+    style = Family("#4A1A00", "#FFD08A", "p")  # PPO's family, darkest and palest
+    beyond_paper = True
     summary = (
         "PPO whose logits start as a scale times the moves' one-step gains (team_gains: "
         "deterministic SSPG) and learn corrections; obs_mode team_gains or gains"

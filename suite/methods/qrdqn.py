@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from sb3_contrib import QRDQN
 
+from suite.looks import Family
 from suite.methods.base import register
 from suite.methods.sb3_common import SB3Learner
 
@@ -11,6 +12,8 @@ from suite.methods.sb3_common import SB3Learner
 @register
 class QRDQNLearner(SB3Learner):
     name = "qrdqn"
+    display = "QR-DQN"
+    style = Family("#A8447F", "#E3A6C8", "v")  # reddish purple, dark and light
     summary = "QR-DQN (sb3-contrib), one quantile network shared by all robots, mean action in the observation"
     algorithm = QRDQN
     hyperparameters = {

@@ -16,6 +16,7 @@ from sb3_contrib import RecurrentPPO
 from sb3_contrib.common.recurrent.policies import RecurrentActorCriticPolicy
 from torch import nn
 
+from suite.looks import Family
 from suite.methods.base import register
 from suite.methods.sb3_common import SB3Learner
 
@@ -47,6 +48,8 @@ class SequenceLstmPolicy(RecurrentActorCriticPolicy):
 @register
 class RecurrentPPOLearner(SB3Learner):
     name = "recurrent_ppo"
+    display = "RecurrentPPO"
+    style = Family("#5F4B00", "#C9B800", "P")  # olive: dark yellow and yellow
     summary = "RecurrentPPO (sb3-contrib), one LSTM policy shared by all robots, mean action in the observation"
     algorithm = RecurrentPPO
     policy = SequenceLstmPolicy

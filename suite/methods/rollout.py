@@ -45,6 +45,7 @@ from suite.env.config import MOVES, require_int
 from suite.env.env import prior_of
 from suite.env.rules import move_targets
 from suite.gp.batched import BatchedInformationState, BatchedPlan, PlanStart
+from suite.looks import Style
 from suite.methods.base import Method, register
 
 
@@ -80,6 +81,9 @@ class Rollout(Method):
     """
 
     name = "rollout"
+    display = "Rollout"
+    style = Style("#000000", "H", "-")  # SSPG's colour (its base policy), solid
+    beyond_paper = True
     summary = (
         "one-robot-at-a-time rollout: each move scored by completing the episode with "
         "deterministic SSPG"
@@ -122,7 +126,7 @@ class Rollout(Method):
             for t in range(env.timestep + 1)
         ]  # steps[0]: start cells; steps[t]: where the robots are after t moves
         if self._base is None or self._history != steps[: len(self._history)]:
-            capacity = cfg.n_robots * (env.budget + 1)
+            capacity = cfg.visits_per_episode
             self._base = BatchedInformationState(prior_of(cfg), cfg.reward, 1, capacity)
             self._base.reset(np.array([steps[0]]))
             self._history = steps[:1]

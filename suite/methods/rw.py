@@ -8,12 +8,15 @@ from __future__ import annotations
 import numpy as np
 
 from suite.env import InfoSamplingEnv
+from suite.looks import Style
 from suite.methods.base import Method, register
 
 
 @register
 class RandomWaypoint(Method):
     name = "rw"
+    display = "RW"
+    style = Style("#8C8C8C", "X", (0, (1, 1.5)))
     summary = "random waypoint: a uniformly random on-grid neighbour per robot per step"
 
     def act(self, env: InfoSamplingEnv, observations: dict[str, np.ndarray]) -> dict[str, int]:

@@ -24,14 +24,15 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.vec_env import VecMonitor
 
 from suite.env import EnvConfig, InfoSamplingEnv
-from suite.env.config import PATCH_MODES, require_int
+from suite.env.config import require_int
+from suite.env.inputs import obs_mode
 from suite.io import atomic_path, write_json_atomic
 from suite.meanfield import (
     MeanFieldConfig,
     MeanFieldObservation,
     observation_space,
 )
-from suite.methods.base import Budget, BudgetLike, Method
+from suite.methods.base import Budget, BudgetLike, Learner
 from suite.methods.callbacks import KeepPolicy, TeamReturnLogger
 from suite.provenance import now, provenance
 from suite.vecenv import MeanFieldVecEnv
@@ -40,7 +41,7 @@ MODEL_FILE = "model.zip"
 CONFIG_FILE = "config.json"
 
 
-class SB3Learner(Method):
+class SB3Learner(Learner):
     """A learner trained by an SB3-style algorithm over the mean-field VecEnv.
 
     Subclasses set ``name``, ``algorithm``, ``policy`` and ``hyperparameters`` (the defaults, in one
@@ -52,7 +53,6 @@ class SB3Learner(Method):
     :param deterministic: act greedily (default) or sample from the policy.
     """
 
-    learns = True
     algorithm: ClassVar[type[BaseAlgorithm]]
     policy: ClassVar[str | type[BasePolicy]] = "MlpPolicy"
     hyperparameters: ClassVar[dict[str, Any]] = {}
@@ -300,8 +300,12 @@ class SB3Learner(Method):
         return out / MODEL_FILE
 
     @classmethod
-    def load(cls, path: str | os.PathLike, config: EnvConfig) -> SB3Learner:
+    def load(
+        cls, path: str | os.PathLike, config: EnvConfig, solution: str = "policy"
+    ) -> SB3Learner:
         """Load ``model.zip`` (with the ``config.json`` beside it) to act in ``config``'s world."""
+        if solution != "policy":
+            raise ValueError(f"solution: method {cls.name!r} stores no solution to replay")
         path = Path(path)
         if not path.is_file():
             raise ValueError(f"model: no such file {str(path)!r}")
@@ -331,16 +335,19 @@ def check_world(trained: dict[str, Any] | None, config: EnvConfig, path: Path) -
     if not trained:
         return
     was = EnvConfig.from_dict(trained)
-    if was.obs_mode != config.obs_mode or (
-        config.obs_mode in PATCH_MODES and was.patch_radius != config.patch_radius
-    ):
+    patches = obs_mode(config.obs_mode).patches
+    if was.obs_mode != config.obs_mode or (patches and was.patch_radius != config.patch_radius):
+        radius = obs_mode(was.obs_mode).patches
         raise ValueError(
             f"model: {str(path)!r} was trained with obs_mode={was.obs_mode!r}"
-            f"{f', patch_radius={was.patch_radius}' if was.obs_mode in PATCH_MODES else ''}; this "
+            f"{f', patch_radius={was.patch_radius}' if radius else ''}; this "
             f"world has obs_mode={config.obs_mode!r}"
-            f"{f', patch_radius={config.patch_radius}' if config.obs_mode in PATCH_MODES else ''}"
+            f"{f', patch_radius={config.patch_radius}' if patches else ''}"
         )
-    if config.obs_mode == "global" and (was.height, was.width) != (config.height, config.width):
+    if obs_mode(config.obs_mode).global_map and (was.height, was.width) != (
+        config.height,
+        config.width,
+    ):
         raise ValueError(
             f"model: {str(path)!r} sees a global map of {was.height}×{was.width} cells; this "
             f"world is {config.height}×{config.width} (a global-observation model acts only on "

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from suite.env import EnvConfig, InfoSamplingEnv
+from suite.looks import Style
 from suite.methods.base import Method, register
 
 TIE_BREAKS = ("random", "first")
@@ -25,6 +26,8 @@ class SharedStatePredictiveGreedy(Method):
     """
 
     name = "sspg"
+    display = "SSPG"
+    style = Style("#000000", "D", "-.")
     summary = "shared-state predictive greedy: best immediate reward, robots in index order"
 
     def __init__(

@@ -13,7 +13,7 @@ _EXPORTS = {
     "run_study": "suite.study.runner",
     "StudySpec": "suite.study.spec",
     "available_studies": "suite.study.spec",
-    "cell_key": "suite.study.spec",
+    "cell_key": "suite.study.keys",
     "expand": "suite.study.spec",
     "load_spec": "suite.study.spec",
 }

@@ -21,13 +21,14 @@ where results go: ./results/NAME (./results/NAME/quick with --quick) and ./repor
 current folder, or the folders --results and --reports name; never into the installed package.
 
 --dry-run writes nothing. It lists the cells, how many are stored and usable in the cell store, and
-estimates the wall time from the bench figures (learners.csv and env.csv in ./results/bench, or in
-the bench folder of --results, where present, else the copy shipped with the package): a learner's
-training robot-steps at its learners.csv rate, evaluation robot-steps at env.csv's random-rollout
-rate (its SSPG-decision rate for SSPG, from the bench world nearest the cell's), the cells' total
-divided by --workers but never less than the longest cell. Not counted: the certified bounds,
-policy inference during evaluation, worker start-up and the report, so it is a lower bound. A
-method with no bench figure is named and left out of the estimate.
+estimates the wall time from the bench figures (learners.csv, env.csv and costs.csv in
+./results/bench, or in the bench folder of --results, where present, else the copy shipped with
+the package): each learner's training (a fixed cost and its rate), every method's evaluation at
+its own rate (a learner acting with its policy), the certified bounds (once per world, seed and
+episode in each worker), the cells' total divided by --workers but never less than the longest
+cell, then the workers' start-up and the claims, figures and report. It is an estimate, not a
+bound (python -m suite.bench costs remakes its figures on your machine). A method with no bench
+figure is named and left out of the estimate.
 """
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import time
 from typing import Any
@@ -11,12 +12,12 @@ import pandas as pd
 from suite.bounds import upper_bound
 from suite.env import EnvConfig
 from suite.env.env import prior_of
-from suite.evaluate import evaluate
+from suite.episodes import evaluate
 from suite.meanfield import MeanFieldConfig
-from suite.methods import METHODS, Budget
+from suite.methods import METHODS, Budget, learner
 from suite.methods.callbacks import EpisodeLog
 from suite.schema import config_columns
-from suite.study.spec import cell_key
+from suite.study.keys import cell_key
 
 
 def run_cell(cell: dict[str, Any]) -> tuple[str, pd.DataFrame, float]:
@@ -49,7 +50,7 @@ def _evaluate_cell(cell: dict[str, Any], config: EnvConfig) -> pd.DataFrame:
             evaluate(config, method, int(cell["episodes"]), seed, extra=extra), config
         )
     assert train is not None
-    cls: Any = METHODS[method]
+    cls = learner(method)
     budget = Budget.of({k: v for k, v in train.items() if k in ("episodes", "timesteps")})
     marks = sorted(int(c) for c in train.get("checkpoints", []) if int(c) < budget.value)
     start = time.perf_counter()
@@ -89,17 +90,28 @@ def _evaluate_cell(cell: dict[str, Any], config: EnvConfig) -> pd.DataFrame:
     return rows
 
 
+def bound_world(config: EnvConfig) -> EnvConfig:
+    """The part of a world the certified bound reads (grid, prior, team, budget, reward): the
+    learners' input and the start rule do not change it, so the cells of every method and input
+    of one world, seed and episode share one bound."""
+    return config.replace(obs_mode="paper", patch_radius=2, starts="random", start_seed=0)
+
+
+@functools.lru_cache(maxsize=4096)
+def _bound(world: EnvConfig, starts: tuple[tuple[int, int], ...]) -> float:
+    """``upper_bound``, kept for the worker's later cells (a pure function of its arguments)."""
+    return upper_bound(world, starts)
+
+
 def _with_bounds(rows: pd.DataFrame, config: EnvConfig) -> pd.DataFrame:
     """The certified bound of each episode's own start cells, the objective's ratio to it, and
     the prior's conditioning (``prior_cond``, cond Σ): near its ceiling λ_max/nugget the MI
     values are set mostly by the nugget."""
-    bounds: dict[tuple[tuple[int, int], ...], float] = {}
     values: list[float] = []
+    world = bound_world(config)
     for _, team in rows.groupby(["train_episodes", "episode"], sort=False, dropna=False):
         starts = tuple((int(r), int(c)) for r, c in (json.loads(p)[0] for p in team["path"]))
-        if starts not in bounds:
-            bounds[starts] = upper_bound(config, starts)
-        values += [bounds[starts]] * len(team)
+        values += [_bound(world, starts)] * len(team)
     rows["upper_bound"] = values
     rows["optimality_ratio"] = rows["objective"] / rows["upper_bound"]
     rows["prior_cond"] = prior_of(config).condition_number
@@ -109,7 +121,7 @@ def _with_bounds(rows: pd.DataFrame, config: EnvConfig) -> pd.DataFrame:
 def _convergence_cell(cell: dict[str, Any], config: EnvConfig) -> pd.DataFrame:
     method = cell.get("method", "mf_lstm_dqn")
     log = EpisodeLog()
-    METHODS[method].train(  # type: ignore[attr-defined]
+    learner(method).train(
         config,
         Budget(episodes=int(cell["train_episodes"])),
         seed=int(cell["seed"]),
@@ -135,10 +147,8 @@ def _convergence_cell(cell: dict[str, Any], config: EnvConfig) -> pd.DataFrame:
 
 
 def _scaling_cell(cell: dict[str, Any], config: EnvConfig) -> pd.DataFrame:
-    from suite.methods.mf_lstm_dqn.algorithm import seconds_per_episode
-
     timed = int(cell["timed_episodes"])
-    seconds = seconds_per_episode(
+    seconds = learner(cell["method"]).seconds_per_episode(
         config,
         int(cell["warmup_episodes"]),
         timed,
@@ -148,11 +158,11 @@ def _scaling_cell(cell: dict[str, Any], config: EnvConfig) -> pd.DataFrame:
     return pd.DataFrame(
         [
             {
-                "method": "mf_lstm_dqn",
+                "method": cell["method"],
                 "seed": int(cell["seed"]),
                 "timed_episodes": timed,
                 "seconds_per_episode": seconds,
-                "robot_steps_per_s": config.n_robots * config.budget_moves / seconds,
+                "robot_steps_per_s": config.robot_steps_per_episode / seconds,
                 **config_columns(config),
             }
         ]

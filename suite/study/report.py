@@ -19,20 +19,35 @@ from suite.schema import REPORT_COLUMNS
 if TYPE_CHECKING:
     from suite.study.spec import StudySpec
 
-INPUT_NOTE = (
-    "**Which input each learner had.** A learner labelled *(paper input)* saw what the paper's "
-    "method sees: its own cell (row, col scaled to [0, 1]), the fraction of budget left and the "
-    "mean action of the other robots at the previous timestep (Eq. 6); it has no access to the "
-    "Gaussian process at decision time, the paper's point. A learner labelled *(with uncertainty "
-    "patches)* also saw 5×5 patches of the posterior standard deviation and of the visited cells "
-    "around it: our extension, which hands it the GP's state. Claims about the paper's method are "
-    "judged on the paper-input learner first. A learner labelled *(with patches and one-step "
-    "gains)* also saw each of its 8 moves' one-step MI gain, and *(with patches and "
-    "SSPG-sequential gains)* the gain after SSPG's moves for the robots before it in the "
-    "timestep (PPO-residual's input): both read the GP at decision time, as SSPG does. "
-    "Heuristics (RW, SSPG, lawnmower) and the rollout planner read no observation; SSPG and "
-    "rollout read the GP itself."
-)
+
+def input_note(inputs: list[str] | None = None) -> str:
+    """The report's note on which input each learner had: one sentence per input of
+    ``suite.env.inputs`` (those of ``inputs``, every one when None), then the methods that read
+    no observation."""
+    from suite.env.inputs import INPUTS
+    from suite.labels import display_name
+    from suite.methods import METHODS
+
+    shown = [m for name, m in INPUTS.items() if inputs is None or name in inputs]
+    sentences = [f"A learner labelled *({m.label})* {m.note}" for m in shown]
+    if not shown:
+        sentences = ["No learner takes part in this study."]
+    if any(m.paper for m in shown):
+        sentences.append(
+            "Claims about the paper's method are judged on the paper-input learner first."
+        )
+    readers = [display_name(n) for n, c in METHODS.items() if not c.learns]
+    return (
+        "**Which input each learner had.** "
+        + " ".join(sentences)
+        + f" The methods that do not learn ({', '.join(readers)}) read no observation."
+    )
+
+
+def _has_tables(check: str) -> bool:
+    from suite.study.checks import check_of
+
+    return check_of(check).tables is not None
 
 
 def quick_banner(name: str) -> str:
@@ -49,9 +64,7 @@ def quick_banner(name: str) -> str:
 
 def _command(spec: StudySpec, meta: dict) -> str:
     quick = meta["scale"] == "quick"
-    seeds = (
-        "" if meta["seeds"] == spec.scale(quick).get("seeds", 1) else f" --seeds {meta['seeds']}"
-    )
+    seeds = "" if meta["seeds"] == spec.scale(quick).seeds else f" --seeds {meta['seeds']}"
     return f"python -m suite.study {spec.name}{' --quick' if quick else ''}{seeds}"
 
 
@@ -69,7 +82,7 @@ def _notebook(spec: StudySpec, results: Path, reports: Path) -> nbformat.Noteboo
             "F(V_T) − F(V_0), recomputed from the visited set. Across seeds: the mean over seeds "
             "of each seed's mean, with a 95% Hall t-interval (skewness-corrected Student t; its "
             f"coverage is checked by simulation in `tests/test_stats.py`).{warnings}\n\n"
-            f"{INPUT_NOTE}\n\n"
+            f"{input_note(meta.get('inputs'))}\n\n"
             "*This page shows the outputs only; the notebook beside it "
             f"(`{spec.name}.ipynb`) holds the code and reruns as it is.*"
         ),
@@ -119,6 +132,19 @@ def _notebook(spec: StudySpec, results: Path, reports: Path) -> nbformat.Noteboo
             "    display(HTML(tables.html(details[-1], left=['', 'value'])))\n"
             "if note := tables.legend(*details):\n"
             "    display(Markdown(f'*{note}.*'))"
+        ),
+        *(
+            [
+                md("## Tables"),
+                code(
+                    "from suite.study.checks import check_of\n\n"
+                    "for title, frame in check_of(meta['check']).tables(rows):\n"
+                    "    display(Markdown(f'### {title}'))\n"
+                    "    display(HTML(tables.html(frame, left=[frame.columns[0]])))"
+                ),
+            ]
+            if _has_tables(spec.check)
+            else []
         ),
         md("## The configuration"),
         code(

@@ -15,8 +15,10 @@ from suite.io import write_csv_atomic, write_text_atomic
 from suite.provenance import git_state, versions
 from suite.study.cells import run_cell
 from suite.study.executors import ItemFailed, WorkerDied, execute
-from suite.study.spec import StudySpec, cell_key, expand, load_spec
-from suite.study.store import CellStore, code_fingerprint
+from suite.study.fingerprint import study_fingerprints
+from suite.study.keys import cell_key
+from suite.study.spec import StudySpec, expand, load_spec
+from suite.study.store import CellStore
 
 
 class CellFailed(RuntimeError):
@@ -81,11 +83,11 @@ def run_study(
         "figure": spec.figure,
         "claim": spec.claim,
         "scale": "quick" if quick else "paper",
-        "seeds": seeds if seeds is not None else spec.scale(quick).get("seeds", 1),
+        "seeds": seeds if seeds is not None else spec.scale(quick).seeds,
         "cells": len(cells),
         "cells_run_now": len(todo),
         "cells_redone": store.redone,
-        "code_fingerprint": code_fingerprint(),
+        **study_fingerprints(cells),
         "stale_cells_reused": store.stale_reused,
         "warnings": spec.warnings(quick, seeds),
         "inputs": sorted(
@@ -109,8 +111,20 @@ def run_study(
         },
     }
     write_text_atomic(out / "meta.json", json.dumps(meta, indent=2, default=str))
-    from suite.study.claims import check_claim
-    from suite.study.figures import make_figures
+    write_outputs(spec, rows, out, reports_dir, quick)
+    return out
+
+
+def write_outputs(
+    spec: StudySpec,
+    rows: pd.DataFrame,
+    out: Path,
+    reports_dir: str | os.PathLike | None,
+    quick: bool,
+) -> list[dict]:
+    """What a study makes of its rows (``out/meta.json`` written): ``claims.json``, the figures
+    and the executed report; returns the claims."""
+    from suite.study.checks import check_claim, make_figures
 
     claims = check_claim(spec.check, rows)
     write_text_atomic(out / "claims.json", json.dumps(claims, indent=2))
@@ -119,7 +133,7 @@ def run_study(
         from suite.study.report import build_report
 
         build_report(spec, out, Path(reports_dir) / "quick" if quick else Path(reports_dir))
-    return out
+    return claims
 
 
 def result_folder(results_dir: str | os.PathLike, name: str, quick: bool) -> Path:

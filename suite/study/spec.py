@@ -1,31 +1,24 @@
-"""Study specs (``NAME.toml``) and their expansion into cells.
+"""Study specs (``NAME.toml``), parsed into typed dataclasses, and their expansion into cells.
 
 A spec is looked up in ``./studies/`` of the current folder first (a user's own study, or a
 changed copy of a shipped one), then among the specs shipped with the package (``suite/studies/``);
 ``--studies FOLDER`` looks in that folder only.
 
-A spec names its ``kind`` (how a cell runs), its ``check`` (which claim test of
-``suite.study.claims`` its rows get), a base ``[world]`` (EnvConfig fields), two scales, ``[paper]``
-and ``[quick]``, each a table of sweep axes, ``[hyperparameters.METHOD]`` tables of keyword
-arguments for a learner, and ``[variants.METHOD]`` tables of named variants of a learner
-(``NAME = { option = value }`` over its hyperparameters; ``meanfield = { zeroed = true }`` sets
-its ``MeanFieldConfig``), each trained and evaluated beside the learner itself, its cells and rows
-carrying ``variant`` (an ablation). The sweep axes: ``obs_mode``, a list (the paper's input and
-ours side by side); ``inputs``, a table of learner → list, which gives a learner its own inputs
-instead; ``robots``; ``budget_pct`` and ``budget``; ``lengthscale``, a list of kernel
-lengthscales, and ``grid``, a list of square grid sides, which vary the world one at a time
-around ``[world]``, as ``budget_pct`` and ``budget`` do; and ``transfer_from``, robot counts of
-the sweep whose learners are also evaluated with every other robot count of it (their cells carry
-``transfer_to``, their rows ``train_robots``). A cell is one run: a full EnvConfig, a
-method, its full resolved hyperparameters (learners), a seed and what to do; its key is a hash of
-all of it, so a finished cell is recognised whatever else changes in the sweep, and changing one
-hyperparameter reruns that learner's cells only.
+A spec names its ``kind`` (how a cell runs), its ``check`` (which claim check of
+``suite.study.checks`` its rows get), a base ``[world]`` (EnvConfig fields), two scales, ``[paper]``
+and ``[quick]``, each a table of sweep axes (``Scale``: every key, its type and default),
+``[hyperparameters.METHOD]`` tables of keyword arguments for a learner, and ``[variants.METHOD]``
+tables of named variants of a learner (``NAME = { option = value }`` over its hyperparameters;
+``meanfield = { zeroed = true }`` sets its ``MeanFieldConfig``), each trained and evaluated beside
+the learner itself, its cells and rows carrying ``variant`` (an ablation). A cell is one run: a
+full EnvConfig, a method, its full resolved hyperparameters (learners), a seed and what to do; its
+key is a hash of all of it (``suite.study.keys``), so a finished cell is recognised whatever else
+changes in the sweep, and changing one hyperparameter reruns that learner's cells only.
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
+import dataclasses
 import re
 import sys
 from dataclasses import dataclass, field
@@ -33,104 +26,298 @@ from pathlib import Path
 from typing import Any
 
 from suite.env import EnvConfig
-from suite.env.config import LENGTHSCALE_RANGE, OBS_MODES, require_int
+from suite.env.config import LENGTHSCALE_RANGE, require_int
+from suite.env.inputs import obs_modes
 from suite.meanfield import MeanFieldConfig
 from suite.methods import METHODS
+from suite.methods.base import PAPER_METHOD
+from suite.study.keys import cell_key
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
 
+__all__ = [
+    "KINDS",
+    "Scale",
+    "StudySpec",
+    "available_studies",
+    "cell_key",
+    "expand",
+    "load_spec",
+    "record_studies",
+    "resolved_hyperparameters",
+]
+
 #: the specs shipped with the package (package data)
 STUDIES_DIR = Path(__file__).resolve().parents[1] / "studies"
 #: where a user's own specs are looked up first, relative to the current folder
 LOCAL_STUDIES = Path("studies")
 KINDS = ("evaluate", "convergence", "scaling")
-#: the claim checks of ``suite.study.claims`` a spec can name with ``check = "..."``
-CHECKS = (
-    "uncertainty",
-    "scaling",
-    "convergence",
-    "comparison",
-    "distribution",
-    "objectives",
-    "sensitivity",
-    "ablation",
-    "transfer",
-)
-TOP_KEYS = {
-    "kind",
-    "check",
-    "figure",
-    "claim",
-    "record",
-    "deviations",
-    "world",
-    "paper",
-    "quick",
-    "hyperparameters",
-    "variants",
-}
-SCALE_KEYS = {
-    "seeds",
-    "episodes",
-    "methods",
-    "robots",
-    "budget_pct",
-    "budget",
-    "obs_mode",
-    "inputs",
-    "train_episodes",
-    "train_timesteps",
-    "stages",
-    "warmup_episodes",
-    "timed_episodes",
-    "lengthscale",
-    "grid",
-    "transfer_from",
-}
 #: what a study name may be: it becomes a folder and a file name
 NAME = re.compile(r"[A-Za-z0-9_]+")
-#: the counts of a sweep, each an integer ≥ 1
-COUNT_KEYS = (
-    "seeds",
-    "episodes",
-    "train_episodes",
-    "train_timesteps",
-    "warmup_episodes",
-    "timed_episodes",
-)
 #: seeds below which a paper-scale run warns (intervals over fewer seeds are very wide)
 MIN_PAPER_SEEDS = 5
 
 
+def _axis(doc: str, kind: str, default: Any = ()) -> Any:
+    """A sweep key of ``Scale``: its docstring, how its value is checked (``kind``) and its
+    default."""
+    return field(default=default, metadata={"doc": doc, "kind": kind})
+
+
+@dataclass(frozen=True)
+class Scale:
+    """One scale of a study, ``[paper]`` or ``[quick]``: every key a spec may give, its type and
+    its default. Lists may be given as one value."""
+
+    seeds: int = _axis("seeds, each a training and evaluation seed of every cell", "count", 1)
+    episodes: int = _axis("evaluation episodes per cell", "count", 10)
+    methods: tuple[str, ...] = _axis("registered methods (``suite.methods.METHODS``)", "methods")
+    robots: tuple[int, ...] | None = _axis(
+        "team sizes (default: the world's ``n_robots``)", "counts", None
+    )
+    budget_pct: tuple[float, ...] = _axis("team budgets in percent of the cells, (0, 100]", "pcts")
+    budget: tuple[int, ...] = _axis("moves per robot (a per-robot budget)", "counts")
+    obs_mode: tuple[str, ...] | None = _axis(
+        "the learners' inputs, swept (default: the world's ``obs_mode``)", "modes", None
+    )
+    inputs: dict[str, tuple[str, ...]] = _axis(
+        "learner → its own inputs, instead of the ``obs_mode`` sweep", "inputs", None
+    )
+    train_episodes: int = _axis(
+        "training episodes of a learner that trains in episodes (or with no train_timesteps)",
+        "count",
+        200,
+    )
+    train_timesteps: int | None = _axis("training robot-steps of the other learners", "count", None)
+    stages: tuple[int, ...] = _axis(
+        "checkpoints (episodes) of one training run, each evaluated (the last is the budget)",
+        "counts",
+    )
+    warmup_episodes: int = _axis("a scaling cell's episodes before timing", "count", 32)
+    timed_episodes: int = _axis("a scaling cell's timed episodes", "count", 64)
+    lengthscale: tuple[float, ...] = _axis(
+        "kernel lengthscales, each at the base grid (one factor at a time)", "lengthscales"
+    )
+    grid: tuple[int, ...] = _axis(
+        "sides of square grids, each at the base lengthscale (one factor at a time)", "grid"
+    )
+    transfer_from: tuple[int, ...] = _axis(
+        "robot counts of the sweep whose learners are also evaluated with every other count",
+        "counts",
+    )
+
+    def __post_init__(self) -> None:
+        if self.inputs is None:
+            object.__setattr__(self, "inputs", {})
+
+    @classmethod
+    def keys(cls) -> tuple[str, ...]:
+        """Every key a scale table may hold."""
+        return tuple(f.name for f in dataclasses.fields(cls))
+
+    @classmethod
+    def parse(cls, where: str, table: Any, world: dict[str, Any]) -> Scale:
+        """A scale from its TOML table; ValueError naming the key, what it must be and what it
+        was."""
+        if not isinstance(table, dict):
+            raise ValueError(f"{where} must be a table of sweep keys, got {table!r}")
+        unknown = set(table) - set(cls.keys())
+        if unknown:
+            raise ValueError(
+                f"{where} has unknown keys {sorted(unknown)}; allowed: {sorted(cls.keys())}"
+            )
+        values: dict[str, Any] = {}
+        for f in dataclasses.fields(cls):
+            if f.name in table:
+                values[f.name] = _PARSERS[f.metadata["kind"]](f"{where} {f.name}", table[f.name])
+        scale = cls(**values)
+        scale._check(where, world)
+        return scale
+
+    def _check(self, where: str, world: dict[str, Any]) -> None:
+        """What ties the keys together: each learner's inputs, transfer counts, stages."""
+        swept = self.obs_mode or ()
+        for method in self.methods:  # a learner that trains on some inputs only must get those
+            allowed = METHODS[method].obs_modes
+            own = self.inputs.get(method, swept)
+            if allowed is not None and set(own) - set(allowed):
+                raise ValueError(
+                    f"{where} {method!r} trains on obs_mode in {list(allowed)} only; give it "
+                    f'inputs = {{ {method} = ["{allowed[0]}"] }}, got {list(own)!r}'
+                )
+        for method in self.inputs:
+            if method not in self.methods or not METHODS[method].learns:
+                learners = [m for m in self.methods if METHODS[m].learns]
+                raise ValueError(
+                    f"{where} inputs: {method!r} must be a learner among the methods, one of "
+                    f"{learners}"
+                )
+        robots = self.robots or (world.get("n_robots", EnvConfig().n_robots),)
+        for value in self.transfer_from:
+            if value not in robots:
+                raise ValueError(
+                    f"{where} transfer_from must be a list of robot counts of the sweep's robots "
+                    f"{list(robots)}, got {value!r}"
+                )
+        if self.stages and not any(METHODS[m].learns for m in self.methods):
+            raise ValueError(
+                f"{where} stages (checkpoints of each learner's training run) need a learner "
+                "among the methods"
+            )
+
+    def team_sizes(self, world: dict[str, Any]) -> tuple[int, ...]:
+        """The swept team sizes (the world's ``n_robots`` when none is given)."""
+        return self.robots or (world.get("n_robots", EnvConfig().n_robots),)
+
+    def inputs_swept(self, world: dict[str, Any]) -> tuple[str, ...]:
+        """The swept inputs (the world's ``obs_mode`` when none is given)."""
+        return self.obs_mode or (world.get("obs_mode", EnvConfig().obs_mode),)
+
+
+def _listed(value: Any) -> list[Any]:
+    return list(value) if isinstance(value, (list, tuple)) else [value]
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _count(where: str, value: Any) -> int:
+    if not _is_int(value) or value < 1:
+        raise ValueError(f"{where} must be an integer ≥ 1, got {value!r}")
+    return int(value)
+
+
+def _counts(where: str, value: Any) -> tuple[int, ...]:
+    values = _listed(value)
+    if not all(_is_int(v) and v >= 1 for v in values):
+        raise ValueError(f"{where} must be a list of integers ≥ 1, got {value!r}")
+    return tuple(int(v) for v in values)
+
+
+def _methods(where: str, value: Any) -> tuple[str, ...]:
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        raise ValueError(
+            f"{where} must be a list of method names, one of {sorted(METHODS)}, got {value!r}"
+        )
+    for method in value:
+        if method not in METHODS:
+            raise ValueError(
+                f"{where.removesuffix(' methods')} method must be one of {sorted(METHODS)}, got "
+                f"{method!r}"
+            )
+    return tuple(value)
+
+
+def _modes(where: str, value: Any) -> tuple[str, ...]:
+    values = _listed(value)
+    for mode in values:
+        if mode not in obs_modes():
+            raise ValueError(f"{where} must be a list of {obs_modes()}, got {mode!r}")
+    return tuple(values)
+
+
+def _pcts(where: str, value: Any) -> tuple[float, ...]:
+    values = _listed(value)
+    if not all(_is_number(v) and 0 < v <= 100 for v in values):
+        raise ValueError(f"{where} must be numbers in (0, 100], got {value!r}")
+    return tuple(float(v) for v in values)
+
+
+def _lengthscales(where: str, value: Any) -> tuple[float, ...]:
+    low, high = LENGTHSCALE_RANGE
+    values = _listed(value)
+    for v in values:
+        if not _is_number(v) or not low <= v <= high:
+            raise ValueError(f"{where} must be a list of numbers in [{low:g}, {high:g}], got {v!r}")
+    return tuple(float(v) for v in values)
+
+
+def _grid(where: str, value: Any) -> tuple[int, ...]:
+    values = _listed(value)
+    for v in values:
+        if not _is_int(v) or v < 2:
+            raise ValueError(
+                f"{where} must be a list of integers ≥ 2 (the side of a square grid), got {v!r}"
+            )
+    return tuple(int(v) for v in values)
+
+
+def _inputs(where: str, value: Any) -> dict[str, tuple[str, ...]]:
+    if not isinstance(value, dict):
+        raise ValueError(f"{where} must be a table of learner → list of inputs, got {value!r}")
+    out = {}
+    for method, modes in value.items():
+        if (
+            not isinstance(modes, list)
+            or not modes
+            or any(m not in obs_modes() for m in modes)
+            or len(set(modes)) != len(modes)
+        ):
+            raise ValueError(
+                f"{where}.{method} must be a non-empty list of distinct inputs from "
+                f"{obs_modes()}, got {modes!r}"
+            )
+        out[method] = tuple(modes)
+    return out
+
+
+_PARSERS = {
+    "count": _count,
+    "counts": _counts,
+    "methods": _methods,
+    "modes": _modes,
+    "pcts": _pcts,
+    "lengthscales": _lengthscales,
+    "grid": _grid,
+    "inputs": _inputs,
+}
+
+
 @dataclass(frozen=True)
 class StudySpec:
-    """A parsed, validated study spec."""
+    """A parsed, validated study spec: every top-level key of the TOML, with its default."""
 
     name: str
+    """The study's name (its file name, a folder of the results)."""
     kind: str
+    """How a cell runs: ``evaluate``, ``convergence`` or ``scaling``."""
     check: str
-    figure: str
-    claim: str
-    world: dict[str, Any]
-    scales: dict[str, dict[str, Any]]
+    """The claim check its rows get (``suite.study.checks.CHECKS``)."""
     path: Path
+    """The spec file."""
+    world: dict[str, Any] = field(default_factory=dict)
+    """The base world (``EnvConfig`` fields)."""
+    scales: dict[str, Scale] = field(default_factory=dict)
+    """``paper`` and ``quick``."""
+    figure: str = ""
+    """The paper's figure it redraws ("" for a study beyond the paper)."""
+    claim: str = ""
+    """The paper's claim it tests, in words."""
     hyperparameters: dict[str, dict[str, Any]] = field(default_factory=dict)
-    #: part of the committed record, run by ``all`` (``record = false``: a side study)
+    """Learner → its options over its defaults in this study."""
     record: bool = True
-    #: where this study departs from the paper (stated in its report)
+    """Part of the committed record, run by ``all`` (``record = false``: a side study)."""
     deviations: tuple[str, ...] = ()
-    #: learner → variant name → hyperparameters over the learner's in this study
+    """Where this study departs from the paper (stated in its report)."""
     variants: dict[str, dict[str, dict[str, Any]]] = field(default_factory=dict)
+    """Learner → variant name → its options over the learner's in this study."""
+    headline: tuple[str, ...] = ()
+    """The claims (their text in ``claims.json``) the README's headline shows."""
 
-    def scale(self, quick: bool) -> dict[str, Any]:
+    def scale(self, quick: bool) -> Scale:
         return self.scales["quick" if quick else "paper"]
 
     def warnings(self, quick: bool, seeds: int | None = None) -> list[str]:
         """What a reader of this run's numbers must be told (fewer than 5 seeds at paper scale)."""
-        n = int(seeds if seeds is not None else self.scale(quick).get("seeds", 1))
+        n = int(seeds if seeds is not None else self.scale(quick).seeds)
         if not quick and n < MIN_PAPER_SEEDS:
             return [
                 f"{self.name}: {n} seed{'s' if n != 1 else ''} at paper scale (fewer than "
@@ -138,6 +325,11 @@ class StudySpec:
                 "inconclusive"
             ]
         return []
+
+
+#: the top-level keys of a spec
+TOP_KEYS = {f.name for f in dataclasses.fields(StudySpec)} - {"name", "path", "scales"}
+TOP_KEYS |= {"paper", "quick"}
 
 
 def study_dirs(directory: Path | None = None) -> list[Path]:
@@ -172,13 +364,11 @@ def record_studies(directory: Path | None = None) -> list[str]:
     return [name for _, name in order]
 
 
-def _as_list(value: Any) -> list[Any]:
-    return list(value) if isinstance(value, (list, tuple)) else [value]
-
-
 def load_spec(name: str, directory: Path | None = None) -> StudySpec:
     """Read and validate ``NAME.toml`` (found as ``study_dirs`` says); ValueError naming what is
     wrong."""
+    from suite.study.checks import CHECKS  # the check modules draw: loaded when a spec is read
+
     if not isinstance(name, str) or not NAME.fullmatch(name):
         raise ValueError(
             f"study must be a name of letters, digits and underscores (a spec in the studies "
@@ -193,132 +383,81 @@ def load_spec(name: str, directory: Path | None = None) -> StudySpec:
         data = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as err:
         raise ValueError(f"{path}: not valid TOML ({err})") from None
-    unknown_top = set(data) - TOP_KEYS
-    if unknown_top:
-        raise ValueError(
-            f"{path.name}: unknown keys {sorted(unknown_top)}; allowed: {sorted(TOP_KEYS)}"
-        )
-    kind = data.get("kind")
+    where = path.name
+    unknown = set(data) - TOP_KEYS
+    if unknown:
+        raise ValueError(f"{where}: unknown keys {sorted(unknown)}; allowed: {sorted(TOP_KEYS)}")
+    kind, check = data.get("kind"), data.get("check")
     if kind not in KINDS:
-        raise ValueError(f"{path.name}: kind must be one of {KINDS}, got {kind!r}")
-    check = data.get("check")
+        raise ValueError(f"{where}: kind must be one of {KINDS}, got {kind!r}")
     if check not in CHECKS:
-        raise ValueError(f"{path.name}: check must be one of {CHECKS}, got {check!r}")
+        raise ValueError(f"{where}: check must be one of {tuple(CHECKS)}, got {check!r}")
+    if kind not in CHECKS[check].kinds:
+        raise ValueError(
+            f"{where}: check {check!r} reads the rows of kind {CHECKS[check].kinds}, got kind "
+            f"{kind!r}"
+        )
     world = dict(data.get("world", {}))
     try:
         EnvConfig(**world)  # validates the base world
     except TypeError as err:
-        raise ValueError(f"{path.name}: [world] {err}") from None
-    scales = {}
-    for scale in ("paper", "quick"):
-        table = dict(data.get(scale, {}))
-        unknown = set(table) - SCALE_KEYS
-        if unknown:
-            raise ValueError(
-                f"{path.name}: [{scale}] has unknown keys {sorted(unknown)}; allowed: {sorted(SCALE_KEYS)}"
-            )
-        for method in table.get("methods", []):
-            if method not in METHODS:
-                raise ValueError(
-                    f"{path.name}: [{scale}] method must be one of {sorted(METHODS)}, got {method!r}"
-                )
-        for mode in _as_list(table.get("obs_mode", [])):
-            if mode not in OBS_MODES:
-                raise ValueError(
-                    f"{path.name}: [{scale}] obs_mode must be a list of {OBS_MODES}, got {mode!r}"
-                )
-        _check_inputs(f"{path.name}: [{scale}]", table)
-        for key in COUNT_KEYS:
-            if key in table:
-                _require_count(f"{path.name}: [{scale}] {key}", table[key])
-        for key in ("robots", "stages", "budget"):
-            for value in _as_list(table.get(key, [])):
-                _require_count(f"{path.name}: [{scale}] {key}", value, each=True)
-        for value in _as_list(table.get("budget_pct", [])):
-            if (
-                isinstance(value, bool)
-                or not isinstance(value, (int, float))
-                or not 0 < value <= 100
-            ):
-                raise ValueError(
-                    f"{path.name}: [{scale}] budget_pct must be numbers in (0, 100], got {value!r}"
-                )
-        low, high = LENGTHSCALE_RANGE
-        for value in _as_list(table.get("lengthscale", [])):
-            if (
-                isinstance(value, bool)
-                or not isinstance(value, (int, float))
-                or not low <= value <= high
-            ):
-                raise ValueError(
-                    f"{path.name}: [{scale}] lengthscale must be a list of numbers in "
-                    f"[{low:g}, {high:g}], got {value!r}"
-                )
-        for value in _as_list(table.get("grid", [])):
-            if isinstance(value, bool) or not isinstance(value, int) or value < 2:
-                raise ValueError(
-                    f"{path.name}: [{scale}] grid must be a list of integers ≥ 2 (the side of a "
-                    f"square grid), got {value!r}"
-                )
-        robots = _as_list(table.get("robots", [world.get("n_robots", EnvConfig().n_robots)]))
-        for value in _as_list(table.get("transfer_from", [])):
-            if isinstance(value, bool) or value not in robots:
-                raise ValueError(
-                    f"{path.name}: [{scale}] transfer_from must be a list of robot counts of the "
-                    f"sweep's robots {robots}, got {value!r}"
-                )
-        if "stages" in table:
-            learners = [m for m in table.get("methods", []) if METHODS[m].learns]
-            if not learners:
-                raise ValueError(
-                    f"{path.name}: [{scale}] stages (checkpoints of each learner's training run) "
-                    "need a learner among the methods"
-                )
-        scales[scale] = table
+        raise ValueError(f"{where}: [world] {err}") from None
+    scales = {s: Scale.parse(f"{where}: [{s}]", data.get(s, {}), world) for s in ("paper", "quick")}
+    for key in ("figure", "claim"):
+        if not isinstance(data.get(key, ""), str):
+            raise ValueError(f"{where}: {key} must be a string, got {data[key]!r}")
     record = data.get("record", True)
     if not isinstance(record, bool):
-        raise ValueError(f"{path.name}: record must be true or false, got {record!r}")
-    deviations = data.get("deviations", [])
-    if not isinstance(deviations, list) or not all(
-        isinstance(d, str) and d.strip() for d in deviations
-    ):
-        raise ValueError(
-            f"{path.name}: deviations must be a list of non-empty strings, got {deviations!r}"
-        )
-    hyper = dict(data.get("hyperparameters", {}))
-    for method, params in hyper.items():
+        raise ValueError(f"{where}: record must be true or false, got {record!r}")
+    texts = {}
+    for key in ("deviations", "headline"):
+        value = data.get(key, [])
+        if not isinstance(value, list) or not all(isinstance(d, str) and d.strip() for d in value):
+            raise ValueError(f"{where}: {key} must be a list of non-empty strings, got {value!r}")
+        texts[key] = tuple(value)
+    hyper = _check_hyperparameters(where, data.get("hyperparameters", {}))
+    return StudySpec(
+        name=name,
+        kind=kind,
+        check=check,
+        path=path,
+        world=world,
+        scales=scales,
+        figure=str(data.get("figure", "")),
+        claim=str(data.get("claim", "")),
+        hyperparameters=hyper,
+        record=record,
+        deviations=texts["deviations"],
+        variants=_check_variants(where, data.get("variants", {})),
+        headline=texts["headline"],
+    )
+
+
+def _learner_names() -> list[str]:
+    return sorted(m for m, c in METHODS.items() if c.learns)
+
+
+def _check_hyperparameters(where: str, table: Any) -> dict[str, dict[str, Any]]:
+    """``[hyperparameters.METHOD]``: a learner → its options (names among its defaults)."""
+    if not isinstance(table, dict):
+        raise ValueError(f"{where}: hyperparameters must be tables [hyperparameters.METHOD]")
+    for method, params in table.items():
         if method not in METHODS or not METHODS[method].learns:
-            learners = sorted(m for m, c in METHODS.items() if c.learns)
             raise ValueError(
-                f"{path.name}: [hyperparameters.{method}]: method must be a learner, one of {learners}"
+                f"{where}: [hyperparameters.{method}]: method must be a learner, one of "
+                f"{_learner_names()}"
             )
         allowed = getattr(METHODS[method], "hyperparameters", {})
         if not isinstance(params, dict) or set(params) - set(allowed):
             bad = sorted(set(params) - set(allowed)) if isinstance(params, dict) else params
             raise ValueError(
-                f"{path.name}: [hyperparameters.{method}] has unknown keys {bad}; "
+                f"{where}: [hyperparameters.{method}] has unknown keys {bad}; "
                 f"allowed: {sorted(allowed)}"
             )
-    variants = _check_variants(path.name, data.get("variants", {}), hyper)
-    return StudySpec(
-        name=name,
-        kind=kind,
-        check=check,
-        figure=str(data.get("figure", "")),
-        claim=str(data.get("claim", "")),
-        world=world,
-        scales=scales,
-        path=path,
-        hyperparameters=hyper,
-        record=record,
-        deviations=tuple(deviations),
-        variants=variants,
-    )
+    return {method: dict(params) for method, params in table.items()}
 
 
-def _check_variants(
-    where: str, table: Any, hyper: dict[str, dict[str, Any]]
-) -> dict[str, dict[str, dict[str, Any]]]:
+def _check_variants(where: str, table: Any) -> dict[str, dict[str, dict[str, Any]]]:
     """``[variants.METHOD]``: a learner → a table of variant name → its hyperparameters (options
     of that learner), each name letters, digits and underscores."""
     if not isinstance(table, dict):
@@ -326,9 +465,8 @@ def _check_variants(
     out: dict[str, dict[str, dict[str, Any]]] = {}
     for method, named in table.items():
         if method not in METHODS or not METHODS[method].learns:
-            learners = sorted(m for m, c in METHODS.items() if c.learns)
             raise ValueError(
-                f"{where}: [variants.{method}]: method must be a learner, one of {learners}"
+                f"{where}: [variants.{method}]: method must be a learner, one of {_learner_names()}"
             )
         if not isinstance(named, dict) or not named:
             raise ValueError(
@@ -359,79 +497,28 @@ def _check_variants(
     return out
 
 
-def _check_inputs(where: str, table: dict[str, Any]) -> None:
-    """``inputs``: a table of learner (one of the scale's methods) → a non-empty list of
-    ``OBS_MODES``."""
-    inputs = table.get("inputs", {})
-    if not isinstance(inputs, dict):
-        raise ValueError(
-            f"{where} inputs must be a table of learner → list of inputs, got {inputs!r}"
-        )
-    methods = table.get("methods", [])
-    swept = _as_list(table.get("obs_mode", []))
-    for method in methods:  # a learner that trains on some inputs only must get those
-        allowed = METHODS[method].obs_modes
-        own = inputs.get(method, swept)
-        if allowed is not None and set(own) - set(allowed):
-            raise ValueError(
-                f"{where} {method!r} trains on obs_mode in {list(allowed)} only; give it "
-                f'inputs = {{ {method} = ["{allowed[0]}"] }}, got {own!r}'
-            )
-    for method, modes in inputs.items():
-        if method not in methods or not METHODS[method].learns:
-            learners = [m for m in methods if METHODS[m].learns]
-            raise ValueError(
-                f"{where} inputs: {method!r} must be a learner among the methods, one of {learners}"
-            )
-        if (
-            not isinstance(modes, list)
-            or not modes
-            or any(m not in OBS_MODES for m in modes)
-            or len(set(modes)) != len(modes)
-        ):
-            raise ValueError(
-                f"{where} inputs.{method} must be a non-empty list of distinct inputs from "
-                f"{OBS_MODES}, got {modes!r}"
-            )
-
-
-def _require_count(name: str, value: Any, each: bool = False) -> None:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        what = "a list of integers ≥ 1" if each else "an integer ≥ 1"
-        raise ValueError(f"{name} must be {what}, got {value!r}")
-
-
-def cell_key(cell: dict[str, Any]) -> str:
-    """A stable hash of a cell's full configuration."""
-    return hashlib.sha256(json.dumps(cell, sort_keys=True).encode()).hexdigest()[:16]
-
-
 def resolved_hyperparameters(spec: StudySpec, method: str) -> dict[str, Any]:
     """A learner's full hyperparameters in this study: its defaults with the spec's overrides."""
     defaults = dict(getattr(METHODS[method], "hyperparameters", {}))
     return {**defaults, **spec.hyperparameters.get(method, {})}
 
 
-def _settings(spec: StudySpec, scale: dict[str, Any]) -> list[dict[str, Any]]:
+# ------------------------------------------------------------------------------- expansion
+def _settings(scale: Scale) -> list[dict[str, Any]]:
     """The budget settings: each ``budget_pct`` (a team budget) and each ``budget`` (moves per
     robot), or the base world's budget when neither is swept."""
-    out: list[dict[str, Any]] = []
-    for pct in _as_list(scale.get("budget_pct", [])):
-        out.append({"budget_pct": float(pct), "budget": None})
-    for moves in _as_list(scale.get("budget", [])):
-        if isinstance(moves, bool) or not isinstance(moves, int):
-            raise ValueError(f"budget must be a list of integers ≥ 1, got {moves!r}")
-        out.append({"budget": int(moves), "budget_pct": None})
+    out: list[dict[str, Any]] = [{"budget_pct": pct, "budget": None} for pct in scale.budget_pct]
+    out += [{"budget": moves, "budget_pct": None} for moves in scale.budget]
     return out or [{}]
 
 
-def _variations(spec: StudySpec, scale: dict[str, Any]) -> list[dict[str, Any]]:
+def _variations(spec: StudySpec, scale: Scale) -> list[dict[str, Any]]:
     """The world variations, one factor at a time around ``[world]``: each ``lengthscale`` at
     the base grid, then each ``grid`` side (a square grid) at the base lengthscale, a world in
     both lists once; ``[{}]`` (the base world) when neither is swept."""
     base = EnvConfig(**spec.world)
-    worlds = [(float(v), base.height, base.width) for v in _as_list(scale.get("lengthscale", []))]
-    worlds += [(base.lengthscale, int(s), int(s)) for s in _as_list(scale.get("grid", []))]
+    worlds = [(ell, base.height, base.width) for ell in scale.lengthscale]
+    worlds += [(base.lengthscale, side, side) for side in scale.grid]
     return [
         {"lengthscale": ell, "height": h, "width": w} for ell, h, w in dict.fromkeys(worlds)
     ] or [{}]
@@ -445,86 +532,57 @@ def expand(spec: StudySpec, quick: bool, seeds: int | None = None) -> list[dict[
     the first ``obs_mode``.
     """
     scale = spec.scale(quick)
-    n_seeds = seeds if seeds is not None else scale.get("seeds", 1)
+    n_seeds = seeds if seeds is not None else scale.seeds
     require_int("seeds", n_seeds, 1)
-    robots = _as_list(scale.get("robots", [spec.world.get("n_robots", EnvConfig().n_robots)]))
-    modes = _as_list(scale.get("obs_mode", [spec.world.get("obs_mode", EnvConfig().obs_mode)]))
-    inputs = {m: list(v) for m, v in scale.get("inputs", {}).items()}
-    swept = list(modes)  # every learner's inputs, but those with their own
-    modes = swept + [m for own in inputs.values() for m in own if m not in swept]
+    swept = list(scale.inputs_swept(spec.world))  # every learner's inputs, but those with their own
+    modes = swept + [m for own in scale.inputs.values() for m in own if m not in swept]
     cells = []
     for variation in _variations(spec, scale):
-        cells += _expand_world(
-            spec, scale, {**spec.world, **variation}, robots, modes, n_seeds, inputs, swept
-        )
-    return cells
-
-
-def _expand_world(
-    spec: StudySpec,
-    scale: dict[str, Any],
-    base: dict[str, Any],
-    robots: list[Any],
-    modes: list[str],
-    n_seeds: int,
-    inputs: dict[str, list[str]],
-    swept: list[str],
-) -> list[dict[str, Any]]:
-    cells = []
-    for n in robots:
-        for setting in _settings(spec, scale):
-            worlds = []
-            for mode in modes:
-                world = dict(base, n_robots=n, obs_mode=mode, **setting)
-                try:
-                    worlds.append(EnvConfig(**world))  # validates every expanded world
-                except TypeError as err:
-                    raise ValueError(f"{spec.path.name}: {err}") from None
-            for seed in range(int(n_seeds)):
-                for config in worlds:
-                    cells += _cells_of(
-                        spec, scale, config, seed, config is worlds[0], inputs, swept
-                    )
+        base = {**spec.world, **variation}
+        for n in scale.team_sizes(spec.world):
+            for setting in _settings(scale):
+                worlds = []
+                for mode in modes:
+                    world: dict[str, Any] = dict(base, n_robots=n, obs_mode=mode, **setting)
+                    try:
+                        worlds.append(EnvConfig(**world))  # validates every expanded world
+                    except TypeError as err:
+                        raise ValueError(f"{spec.path.name}: {err}") from None
+                for seed in range(int(n_seeds)):
+                    for config in worlds:
+                        cells += _cells_of(spec, scale, config, seed, config is worlds[0], swept)
     return cells
 
 
 def _cells_of(
-    spec: StudySpec,
-    scale: dict[str, Any],
-    config: EnvConfig,
-    seed: int,
-    first: bool,
-    inputs: dict[str, list[str]] | None = None,
-    swept: list[str] | None = None,
+    spec: StudySpec, scale: Scale, config: EnvConfig, seed: int, first: bool, swept: list[str]
 ) -> list[dict[str, Any]]:
     base = {"study": spec.name, "kind": spec.kind, "world": config.to_dict(), "seed": seed}
-    if spec.kind in ("scaling", "convergence"):  # one MF-LSTM-DQN run per cell
+    if spec.kind in ("scaling", "convergence"):  # one run of the paper's learner per cell
         run: dict[str, Any] = {
-            "method": "mf_lstm_dqn",
-            "hyperparameters": resolved_hyperparameters(spec, "mf_lstm_dqn"),
+            "method": PAPER_METHOD,
+            "hyperparameters": resolved_hyperparameters(spec, PAPER_METHOD),
         }
         if spec.kind == "scaling":
-            run["warmup_episodes"] = int(scale.get("warmup_episodes", 32))
-            run["timed_episodes"] = int(scale.get("timed_episodes", 64))
+            run["warmup_episodes"] = scale.warmup_episodes
+            run["timed_episodes"] = scale.timed_episodes
         else:
-            run["train_episodes"] = int(scale["train_episodes"])
+            run["train_episodes"] = scale.train_episodes
         return [base | run]
     cells = []
-    for method in scale.get("methods", []):
+    for method in scale.methods:
         learns = METHODS[method].learns
         if not learns and not first:
             continue  # a heuristic reads no observation: one cell, whatever the input
-        if learns:
-            own = (inputs or {}).get(method, swept)
-            if own is not None and config.obs_mode not in own:
-                continue  # an input of another learner's own ``inputs``
-        cell = base | {"method": method, "episodes": int(scale.get("episodes", 10))}
+        if learns and config.obs_mode not in scale.inputs.get(method, swept):
+            continue  # an input of another learner's own ``inputs``
+        cell = base | {"method": method, "episodes": scale.episodes}
         cell["train"] = _training(scale, method) if learns else None
         if learns:
             hyper = resolved_hyperparameters(spec, method)
             cell["hyperparameters"] = hyper
-            if config.n_robots in _as_list(scale.get("transfer_from", [])):
-                sweep = sorted(int(m) for m in _as_list(scale.get("robots", [config.n_robots])))
+            if config.n_robots in scale.transfer_from:
+                sweep = sorted(scale.team_sizes(spec.world))
                 cell["transfer_to"] = [m for m in sweep if m != config.n_robots]
         cells.append(cell)
         for name, params in spec.variants.get(method, {}).items() if learns else ():
@@ -536,13 +594,11 @@ def _cells_of(
     return cells
 
 
-def _training(scale: dict[str, Any], method: str) -> dict[str, Any]:
+def _training(scale: Scale, method: str) -> dict[str, Any]:
     """How a learner's cell trains: episodes or robot-steps, and any checkpoints evaluated."""
-    if "stages" in scale:  # the uncertainty study: checkpoints of one training run
-        stages = sorted({int(e) for e in _as_list(scale["stages"])})
-        if stages[0] < 1:
-            raise ValueError(f"stages must be integers ≥ 1, got {scale['stages']!r}")
+    if scale.stages:  # the uncertainty study: checkpoints of one training run
+        stages = sorted(set(scale.stages))
         return {"episodes": stages[-1], "checkpoints": stages}
-    if method == "mf_lstm_dqn" or "train_timesteps" not in scale:
-        return {"episodes": int(scale.get("train_episodes", 200))}
-    return {"timesteps": int(scale["train_timesteps"])}
+    if METHODS[method].trains_in == "episodes" or scale.train_timesteps is None:
+        return {"episodes": scale.train_episodes}
+    return {"timesteps": scale.train_timesteps}

@@ -2,16 +2,18 @@
 
 A cell is stored as ``KEY.csv.gz`` (its rows, gzip-compressed CSV) and ``KEY.json`` (the marker,
 written after the rows): the cell's configuration, its key, the rows' count and the SHA-256 of the
-compressed file, the wall time and the fingerprint
-of the code that made it. A cell is reused only if its marker parses, names this key and this
-configuration, its rows file has the recorded checksum and count and every row carries the key,
-and it was made by the same code (``code_fingerprint``); otherwise it is reported and run again
-(``reuse_stale`` keeps cells made by other code, on purpose, and the study's meta says so).
+compressed file, the wall time and the fingerprint of the code its rows depend on
+(``suite.study.fingerprint.cell_fingerprint``: the modules the cell's computation imports,
+docstrings, comments and formatting apart). A cell is reused only if its marker parses, names this
+key and this configuration, its rows file has the recorded checksum and count and every row
+carries the key, and today's code gives it the same fingerprint; otherwise it is reported and run
+again (``reuse_stale`` keeps cells made by other code, on purpose, and the study's meta says so).
+Editing a figure, a claim check, a report or the docs leaves every stored cell valid; editing a
+method reruns that method's cells.
 """
 
 from __future__ import annotations
 
-import functools
 import gzip
 import hashlib
 import io
@@ -24,26 +26,15 @@ from typing import Any
 import pandas as pd
 
 from suite.io import gzip_csv, write_bytes_atomic, write_text_atomic
-from suite.study.spec import cell_key
+from suite.study.fingerprint import cell_fingerprint
+from suite.study.keys import cell_key
 
-PACKAGE = Path(__file__).resolve().parents[1]
 #: columns read as text: a key such as "4e88510255179688" must not become a float
 TEXT_COLUMNS = {"cell": str, "study": str}
 #: a cell's rows file is KEY + this
 ROWS_SUFFIX = ".csv.gz"
 #: how ``check`` begins the reason for a cell made by other code
 STALE = "made by other code"
-
-
-@functools.lru_cache(maxsize=1)
-def code_fingerprint() -> str:
-    """SHA-256 (16 hex digits) of every source file of the ``suite`` package, path and bytes: any
-    change to the code that computes a cell changes it."""
-    digest = hashlib.sha256()
-    for path in sorted(PACKAGE.rglob("*.py")):
-        digest.update(path.relative_to(PACKAGE).as_posix().encode() + b"\0")
-        digest.update(path.read_bytes() + b"\0")
-    return digest.hexdigest()[:16]
 
 
 @dataclass
@@ -78,7 +69,7 @@ class CellStore:
             "cell": cell,
             "rows": len(rows),
             "sha256": hashlib.sha256(data).hexdigest(),
-            "code": code_fingerprint(),
+            "code": cell_fingerprint(cell),
             "wall_seconds": wall,
         }
         write_text_atomic(marker, json.dumps(record))
@@ -107,9 +98,26 @@ class CellStore:
         if len(rows) != recorded[2] or "cell" not in rows or not (rows["cell"] == key).all():
             return "mismatched: the rows are not this cell's"
         self._verified[key] = rows
-        if record.get("code") != code_fingerprint():
-            return f"{STALE} ({record.get('code')}, now {code_fingerprint()})"
+        now = cell_fingerprint(cell)
+        if record.get("code") != now:
+            return f"{STALE} ({record.get('code')}, now {now})"
         return None
+
+    def audit(self) -> dict[str, str | None]:
+        """Every stored cell's key → None if it verifies against today's code (checksum, count,
+        key and fingerprint), else why not; read from each marker's own configuration, so it
+        needs no spec."""
+        out: dict[str, str | None] = {}
+        for marker in sorted(self.folder.glob("*.json")) if self.folder.is_dir() else []:
+            key = marker.name.removesuffix(".json")
+            try:
+                cell = json.loads(marker.read_text())["cell"]
+            except (OSError, ValueError, KeyError, TypeError):
+                out[key] = "damaged: the marker is not a whole cell record"
+                continue
+            out[key] = self.check(key, cell)
+            self._verified.pop(key, None)
+        return out
 
     def usable(self, why: str | None) -> bool:
         """Whether a cell ``check`` said ``why`` of is reused: verified, or stale on purpose."""

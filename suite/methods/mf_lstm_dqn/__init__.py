@@ -12,9 +12,10 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from suite.env import EnvConfig, InfoSamplingEnv
 from suite.io import write_json_atomic
+from suite.looks import Family
 from suite.meanfield import MeanFieldConfig
 from suite.methods.base import Budget, register
-from suite.methods.mf_lstm_dqn.algorithm import MFLSTMDQN, Hyperparameters
+from suite.methods.mf_lstm_dqn.algorithm import MFLSTMDQN, Hyperparameters, seconds_per_episode
 from suite.methods.sb3_common import (
     CONFIG_FILE,
     MODEL_FILE,
@@ -37,10 +38,13 @@ class MFLSTMDQNMethod(SB3Learner):
     """
 
     name = "mf_lstm_dqn"
+    display = "MF-LSTM-DQN"
+    style = Family("#0072B2", "#56B4E9", "o")  # blue, sky blue
     summary = (
         "mean-field LSTM-DQN (Said et al. 2021): recurrent Q-learning on (location, mean action)"
     )
     stores_solution = True
+    trains_in = "episodes"
     algorithm = MFLSTMDQN  # type: ignore[assignment]
     n_worlds = 16
     #: the defaults, read from ``Hyperparameters`` (where each is defined and documented)
@@ -158,7 +162,20 @@ class MFLSTMDQNMethod(SB3Learner):
         return path
 
     @classmethod
-    def load(  # type: ignore[override]
+    def seconds_per_episode(
+        cls,
+        config: EnvConfig,
+        warmup_episodes: int,
+        timed_episodes: int,
+        seed: int = 0,
+        hyperparameters: dict[str, Any] | None = None,
+    ) -> float:
+        """Wall seconds per training episode (the paper's Fig. 3): ``seconds_per_episode`` of
+        ``suite.methods.mf_lstm_dqn.algorithm``."""
+        return seconds_per_episode(config, warmup_episodes, timed_episodes, seed, hyperparameters)
+
+    @classmethod
+    def load(
         cls, path: str | os.PathLike, config: EnvConfig, solution: str = "policy"
     ) -> MFLSTMDQNMethod:
         model = MFLSTMDQN.load(path)

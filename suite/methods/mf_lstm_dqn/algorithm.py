@@ -55,6 +55,7 @@ from suite.meanfield import N_ACTIONS, MeanFieldConfig
 from suite.methods.callbacks import TeamReturnLogger
 from suite.methods.mf_lstm_dqn.buffer import EpisodeReplay
 from suite.methods.mf_lstm_dqn.policies import RobotQNetworks
+from suite.seeding import seed_learner
 
 
 class _EpisodeEnv:
@@ -221,8 +222,7 @@ class MFLSTMDQN:
         self.input_dim = env_dim + N_ACTIONS
         self.observation_space = spaces.Box(0.0, 1.0, shape=(self.input_dim,), dtype=np.float32)
         self.action_space = spaces.Discrete(N_ACTIONS)
-        torch.manual_seed(seed)
-        self.rng = np.random.default_rng(seed)
+        self.rng = seed_learner(seed)
         self.q_net = RobotQNetworks(self.input_dim, hp.hidden_size, self.n_robots, hp.shared)
         self.q_target = copy.deepcopy(self.q_net)
         self.q_target.requires_grad_(False)
@@ -329,10 +329,64 @@ class MFLSTMDQN:
 
         ``checkpoints``: episode counts N at which to keep a copy of the network, the one that
         collected episode N (``self.checkpoints[N]``, a state dict; see ``at_checkpoint``).
+
+        The loop is SB3's off-policy one: ``_setup_learn``, then per batch of worlds
+        ``collect_episodes`` (one ε-greedy episode per world into the replay) and ``train`` (the
+        gradient steps owed), then the hard target update.
         """
         require_int("total_episodes", total_episodes, 1)
         for e in checkpoints:
             require_int("checkpoints", e, 1)
+        p = self.params
+        end, cb, replay = self._setup_learn(
+            total_episodes, callback, reset_num_timesteps, tb_log_name
+        )
+        schedule_start = self._schedule_start
+        total_timesteps = int(total_episodes) * self.config.robot_steps_per_episode  # noqa: F841 (SB3's locals)
+        cb.on_training_start(locals(), globals())
+        bar = tqdm(
+            total=int(total_episodes), desc="mf_lstm_dqn", unit="episode", disable=not progress_bar
+        )
+        updates_owed = 0.0
+        last_target = self.num_episodes // p["target_update_interval"]
+        start_time, first = time.perf_counter(), self.num_episodes
+        stop = False
+        while self.num_episodes < end and not stop:
+            progress = (self.num_episodes - schedule_start) / (end - schedule_start)
+            epsilon = self._epsilon(progress)
+            self.exploration_rate = epsilon
+            cb.on_rollout_start()
+            take, returns, stop = self.collect_episodes(replay, epsilon, end, checkpoints, cb)
+            bar.update(take)
+            cb.on_rollout_end()
+            # the gradient steps owed by the episodes just collected (Algorithm 1: one each)
+            steps = 0
+            if replay.size >= max(p["learning_starts"], 1):
+                updates_owed += p["gradient_steps_per_episode"] * take
+                while updates_owed >= 1.0:
+                    steps += 1
+                    updates_owed -= 1.0
+            beta = p["prioritized_beta0"] + (1.0 - p["prioritized_beta0"]) * min(1.0, progress)
+            losses = self.train(steps, replay, beta)
+            # hard target update every target_update_interval episodes
+            if self.num_episodes // p["target_update_interval"] > last_target:
+                last_target = self.num_episodes // p["target_update_interval"]
+                self.q_target.load_state_dict(self.q_net.state_dict())
+            self._log(returns, epsilon, losses, start_time, first)
+        bar.close()
+        cb.on_training_end()
+        return self
+
+    def _setup_learn(
+        self,
+        total_episodes: int,
+        callback: BaseCallback | Sequence[BaseCallback] | None,
+        reset_num_timesteps: bool,
+        tb_log_name: str,
+    ) -> tuple[int, BaseCallback, EpisodeReplay]:
+        """SB3's ``_setup_learn``: the counters of a new run (or the old ones, continued), the
+        worlds, the replay memory, the logger and the callbacks; returns (the episode count to
+        stop at, the callback, the replay)."""
         p = self.params
         if reset_num_timesteps:  # a new run: its own counts, schedules, checkpoints and best
             self.num_episodes = 0
@@ -343,7 +397,6 @@ class MFLSTMDQN:
         n_worlds = min(p["n_worlds"], int(total_episodes))
         if self._batch is None or self._batch.n_worlds != n_worlds:
             self._batch = world_batch(self.config, n_worlds)
-        batch = self._batch
         replay = getattr(self, "_replay", None)
         if replay is None:
             replay = EpisodeReplay(
@@ -366,70 +419,62 @@ class MFLSTMDQN:
         if not _has(cb, TeamReturnLogger):  # every learner logs rollout/team_return_mean
             cb = CallbackList([TeamReturnLogger(), cb])
         cb.init_callback(self)  # type: ignore[arg-type]  # SB3 reads model.logger, get_env()
-        schedule_start = getattr(self, "_schedule_start", 0)
         end = self.num_episodes + int(total_episodes)
         self.exploration_rate = self._epsilon(
-            (self.num_episodes - schedule_start) / (end - schedule_start)
+            (self.num_episodes - self._schedule_start) / (end - self._schedule_start)
         )
-        total_timesteps = int(total_episodes) * self.n_robots * self.horizon  # noqa: F841 (SB3's locals)
-        cb.on_training_start(locals(), globals())
-        bar = tqdm(
-            total=int(total_episodes), desc="mf_lstm_dqn", unit="episode", disable=not progress_bar
-        )
-        updates_owed = 0.0
-        last_target = self.num_episodes // p["target_update_interval"]
-        start_time, first = time.perf_counter(), self.num_episodes
+        return end, cb, replay
+
+    def collect_episodes(
+        self,
+        replay: EpisodeReplay,
+        epsilon: float,
+        end: int,
+        checkpoints: Sequence[int],
+        callback: BaseCallback,
+    ) -> tuple[int, np.ndarray, bool]:
+        """SB3's ``collect_rollouts``: one ε-greedy team episode in each world, the first ones
+        up to episode ``end`` stored in the replay; each episode counted, logged, checkpointed,
+        kept if it is the best so far and handed to the callback. Returns (episodes taken, their
+        robots' returns (E, n), whether the callback stopped training)."""
+        batch = self._batch
+        assert batch is not None
+        obs, actions, rewards = self._collect(batch, epsilon)
+        take = min(batch.n_worlds, end - self.num_episodes)
+        replay.add(obs[:take], actions[:take], rewards[:take])
+        returns = rewards[:take].sum(axis=2)  # (E, n)
         stop = False
-        while self.num_episodes < end and not stop:
-            progress = (self.num_episodes - schedule_start) / (end - schedule_start)
-            epsilon = self._epsilon(progress)
-            self.exploration_rate = epsilon
-            cb.on_rollout_start()
-            obs, actions, rewards = self._collect(batch, epsilon)
-            take = min(n_worlds, end - self.num_episodes)
-            replay.add(obs[:take], actions[:take], rewards[:take])
-            returns = rewards[:take].sum(axis=2)  # (E, n)
-            for w in range(take):
-                self.num_episodes += 1
-                self.num_timesteps += self.n_robots * self.horizon
-                team = float(returns[w].sum())
-                info = {
+        for w in range(take):
+            self.num_episodes += 1
+            self.num_timesteps += self.config.robot_steps_per_episode
+            team = float(returns[w].sum())
+            info = {
+                "episode": self.num_episodes,
+                "robot_returns": returns[w].astype(float).tolist(),
+                "team_return": team,
+                "epsilon": epsilon,
+            }
+            self.episode_log.append(info)
+            if self.num_episodes in checkpoints:
+                self.checkpoints[self.num_episodes] = copy.deepcopy(self.q_net.state_dict())
+            if self.best_episode is None or team > self.best_episode["team_return"]:
+                self.best_episode = {  # the paper's final solution: the best episode so far
                     "episode": self.num_episodes,
-                    "robot_returns": returns[w].astype(float).tolist(),
                     "team_return": team,
-                    "epsilon": epsilon,
+                    "objective": batch.objective(w),
+                    "start_cells": [list(c) for c in batch.start_cells(w)],
+                    "paths": [[list(c) for c in path] for path in batch.paths(w)],
+                    "actions": actions[w].T.tolist(),  # (T, n)
                 }
-                self.episode_log.append(info)
-                if self.num_episodes in checkpoints:
-                    self.checkpoints[self.num_episodes] = copy.deepcopy(self.q_net.state_dict())
-                if self.best_episode is None or team > self.best_episode["team_return"]:
-                    self.best_episode = {
-                        "episode": self.num_episodes,
-                        "team_return": team,
-                        "objective": batch.objective(w),
-                        "start_cells": [list(c) for c in batch.start_cells(w)],
-                        "paths": [[list(c) for c in path] for path in batch.paths(w)],
-                        "actions": actions[w].T.tolist(),  # (T, n)
-                    }
-                cb.update_locals({"infos": [{"team_episode": info}], "dones": np.array([True])})
-                if not cb.on_step():
-                    stop = True
-            bar.update(take)
-            cb.on_rollout_end()
-            losses = []
-            if replay.size >= max(p["learning_starts"], 1):
-                updates_owed += p["gradient_steps_per_episode"] * take
-                beta = p["prioritized_beta0"] + (1.0 - p["prioritized_beta0"]) * min(1.0, progress)
-                while updates_owed >= 1.0:
-                    losses.append(self._train_step(replay, beta))
-                    updates_owed -= 1.0
-            if self.num_episodes // p["target_update_interval"] > last_target:
-                last_target = self.num_episodes // p["target_update_interval"]
-                self.q_target.load_state_dict(self.q_net.state_dict())
-            self._log(returns, epsilon, losses, start_time, first)
-        bar.close()
-        cb.on_training_end()
-        return self
+            callback.update_locals({"infos": [{"team_episode": info}], "dones": np.array([True])})
+            if not callback.on_step():
+                stop = True
+        return take, returns, stop
+
+    def train(self, gradient_steps: int, replay: EpisodeReplay, beta: float) -> list[float]:
+        """SB3's ``train``: ``gradient_steps`` updates on batches of stored episodes (importance
+        exponent ``beta`` of the prioritised replay); returns each step's loss."""
+        return [self._train_step(replay, beta) for _ in range(gradient_steps)]
 
     def _collect(
         self, batch: WorldBatch, epsilon: float
@@ -500,7 +545,7 @@ class MFLSTMDQN:
         logger.record("time/episodes", self.num_episodes)
         logger.record(
             "time/robot_steps_per_s",
-            (self.num_episodes - first) * self.n_robots * self.horizon / elapsed,
+            (self.num_episodes - first) * self.config.robot_steps_per_episode / elapsed,
         )
         logger.dump(step=self.num_timesteps)
 

@@ -1,0 +1,295 @@
+"""What a study's dry run needs beyond the training rates: the cost of each part of a cell and of
+a study, measured on this machine, one core (``results/bench/costs.csv``).
+
+- ``bound_seconds``: the certified bound of one episode (``suite.bounds.upper_bound``), the median
+  over random start cells, on worlds from 8×8 to 19×19;
+- ``eval_robot_steps``: evaluation robot-steps per second of each method, a learner acting with
+  its (briefly trained) policy, on a small world (10×10, 3 robots, budget 40%) and on the Fig. 4
+  world (19×19, 7 robots, 40%);
+- ``train_seconds``: each learner's training on the small world at two budgets, which gives a
+  fixed cost (building the model and its worlds) and a rate (robot-steps per second);
+- ``worker_start_seconds``: a fresh worker process importing what a cell runs;
+- ``cell_overhead_seconds``: what a cell costs beyond its work, from a study of trivial cells
+  run whole with 2 workers (the start-up of both workers included, spread over its cells);
+- ``finish_seconds`` and ``finish_seconds_per_setting``: a study's claims, figures and executed
+  report after its cells: a fixed part, and a part per setting × method (the comparison's
+  intervals and bootstraps), from two small comparisons.
+
+``suite.study.dryrun`` reads them beside ``learners.csv`` and ``env.csv``.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from suite.bounds import upper_bound
+from suite.env import EnvConfig
+from suite.env.rules import draw_starts
+from suite.episodes import evaluate
+from suite.io import write_csv_atomic
+from suite.methods import METHODS, Budget
+from suite.methods import learner as learner_class
+
+#: the small world quick studies run on, and the Fig. 4 world of the paper-scale ones
+SMALL = EnvConfig(height=10, width=10, n_robots=3, budget_pct=40.0)
+WORLD = EnvConfig(height=19, width=19, n_robots=7, budget_pct=40.0)
+QUICK_SMALL = EnvConfig(height=6, width=6, n_robots=2, budget=4)
+#: the worlds the bound is timed on: (side, robots, budget percent)
+BOUND_WORLDS = (
+    (8, 3, 40.0),
+    (10, 3, 40.0),
+    (10, 5, 40.0),
+    (19, 3, 40.0),
+    (19, 7, 40.0),
+    (19, 10, 40.0),
+)
+
+
+def _world_columns(config: EnvConfig) -> dict[str, int]:
+    return {
+        "height": config.height,
+        "width": config.width,
+        "n_robots": config.n_robots,
+        "budget_moves": config.budget_moves,
+    }
+
+
+def bound_rows(quick: bool) -> list[dict]:
+    rows = []
+    worlds = BOUND_WORLDS[:2] if quick else BOUND_WORLDS
+    for side, robots, pct in worlds:
+        config = EnvConfig(height=side, width=side, n_robots=robots, budget_pct=pct)
+        rng = np.random.default_rng(0)
+        times = []
+        for _ in range(2 if quick else 5):
+            cells = draw_starts(config, rng)
+            starts = tuple((int(c) // side, int(c) % side) for c in cells)
+            start = time.perf_counter()
+            upper_bound(config, starts)
+            times.append(time.perf_counter() - start)
+        rows.append(
+            {"benchmark": "bound_seconds", "method": "", "seconds": float(np.median(times))}
+            | _world_columns(config)
+        )
+    return rows
+
+
+def _trained(name: str, config: EnvConfig, quick: bool):
+    """A learner trained briefly on ``config`` (its policy's speed does not depend on how well
+    it learned), or the registered name of a method that does not learn."""
+    if not METHODS[name].learns:
+        return name
+    cls = learner_class(name)
+    world = config if cls.obs_modes is None else config.replace(obs_mode=cls.obs_modes[0])
+    budget = Budget(episodes=2) if cls.trains_in == "episodes" else Budget(robot_steps=256)
+    params = {}
+    if "imitation" in cls.hyperparameters:  # a warm start's demonstrations do not change its speed
+        params["imitation"] = {**cls.hyperparameters["imitation"], "episodes": 4, "epochs": 1}
+    return cls.train(world, budget, seed=0, hyperparameters=params)
+
+
+def eval_rows(quick: bool) -> list[dict]:
+    rows = []
+    worlds = (QUICK_SMALL,) if quick else (SMALL, WORLD)
+    for config in worlds:
+        for name in sorted(METHODS):
+            cls = METHODS[name]
+            world = config if cls.obs_modes is None else config.replace(obs_mode=cls.obs_modes[0])
+            method = _trained(name, world, quick)
+            episodes = 1 if quick or name == "rollout" else 4
+            start = time.perf_counter()
+            evaluate(world, method, episodes, seed=1)
+            seconds = time.perf_counter() - start
+            steps = episodes * world.robot_steps_per_episode
+            rows.append(
+                {
+                    "benchmark": "eval_robot_steps",
+                    "method": name,
+                    "seconds": seconds,
+                    "robot_steps": steps,
+                    "per_s": steps / seconds,
+                }
+                | _world_columns(world)
+            )
+    return rows
+
+
+def train_rows(quick: bool) -> list[dict]:
+    """Each learner on the small world and on the Fig. 4 world at two budgets: fixed seconds and
+    robot-steps per second (``ppo_imitation`` on the small world only: its 64 rollout
+    demonstrations on 19×19 would take minutes)."""
+    rows = []
+    for config in (QUICK_SMALL,) if quick else (SMALL, WORLD):
+        rows += _train_rows(config, quick)
+    return rows
+
+
+def _train_rows(config: EnvConfig, quick: bool) -> list[dict]:
+    rows = []
+    for name in sorted(n for n, c in METHODS.items() if c.learns):
+        if config == WORLD and "imitation" in learner_class(name).hyperparameters:
+            continue
+        cls = learner_class(name)
+        world = config if cls.obs_modes is None else config.replace(obs_mode=cls.obs_modes[0])
+        per_episode = world.robot_steps_per_episode
+        if cls.trains_in == "episodes":
+            budgets = [Budget(episodes=e) for e in ((4, 8) if quick else (20, 80))]
+        else:
+            budgets = [Budget(robot_steps=s) for s in ((512, 1024) if quick else (2000, 8000))]
+        points = []
+        for budget in budgets:
+            start = time.perf_counter()
+            learner = cls.train(world, budget, seed=0)
+            seconds = time.perf_counter() - start
+            done = int(learner.info.get("timesteps", budget.to_robot_steps(world)))
+            points.append((done, seconds))
+        (s1, t1), (s2, t2) = points
+        per_step = max((t2 - t1) / max(s2 - s1, 1), 1e-9)
+        rows.append(
+            {
+                "benchmark": "train_seconds",
+                "method": name,
+                "seconds": max(t1 - s1 * per_step, 0.0),  # fixed: building the model, worlds
+                "robot_steps": s2,
+                "per_s": 1.0 / per_step,
+                "episode_robot_steps": per_episode,
+            }
+            | _world_columns(world)
+        )
+    return rows
+
+
+def worker_start_row() -> dict:
+    """A fresh process importing what a worker imports before its first cell."""
+    code = "import suite.study.cells, suite.methods, suite.threads; suite.threads.limit_threads()"
+    times = []
+    for _ in range(3):
+        start = time.perf_counter()
+        subprocess.run([sys.executable, "-c", code], check=True)
+        times.append(time.perf_counter() - start)
+    return {"benchmark": "worker_start_seconds", "method": "", "seconds": float(np.median(times))}
+
+
+def cell_overhead_row(quick: bool, worker_start: float) -> dict:
+    """What a cell costs beyond its work: a study of trivial cells (one RW episode on 6×6) run
+    whole with 2 workers; the time of its cell phase (less the workers' start) times 2, less the
+    cells' own time, per cell."""
+    from suite.study.runner import run_study
+    from suite.study.spec import load_spec
+
+    seeds = 6 if quick else 20
+    spec_text = (
+        'kind = "evaluate"\ncheck = "objectives"\n[world]\nheight = 6\nwidth = 6\nbudget = 4\n'
+        f'[quick]\nseeds = {seeds}\nepisodes = 1\nrobots = [2, 3]\nmethods = ["rw"]\n'
+    )
+    with tempfile.TemporaryDirectory() as folder:
+        home = Path(folder)
+        (home / "studies").mkdir()
+        (home / "studies" / "benchcells.toml").write_text(spec_text)
+        out = run_study(
+            "benchcells",
+            quick=True,
+            workers=2,
+            results_dir=home / "results",
+            reports_dir=None,
+            progress=False,
+            spec=load_spec("benchcells", home / "studies"),
+        )
+        meta = json.loads((out / "meta.json").read_text())
+    phase, inner, cells = (
+        meta["wall_seconds_this_run"],
+        meta["cell_wall_seconds_total"],
+        meta["cells"],
+    )
+    return {
+        "benchmark": "cell_overhead_seconds",
+        "method": "",
+        "seconds": max(2 * (phase - worker_start) - inner, 0.0) / cells,
+        "robot_steps": cells,
+    }
+
+
+def finish_rows() -> list[dict]:
+    """Claims, figures and the executed report of two small finished comparisons (cells not
+    counted), one with four times the other's settings × methods: a fixed part (the report's
+    kernel, the figures' set-up) and a part per setting × method (``robot_steps`` holds their
+    count: the comparison's intervals and bootstraps run per setting and method)."""
+    small = finish_row(["rw", "sspg"], [2], ["1"])
+    large = finish_row(["rw", "sspg", "lawnmower", "rollout"], [2, 3], ["1", "2"])
+    per = max(
+        (large["seconds"] - small["seconds"]) / (large["robot_steps"] - small["robot_steps"]), 0.0
+    )
+    base = max(small["seconds"] - per * small["robot_steps"], 0.0)
+    return [
+        {"benchmark": "finish_seconds", "method": "", "seconds": base, "robot_steps": 0},
+        {"benchmark": "finish_seconds_per_setting", "method": "", "seconds": per},
+    ]
+
+
+def finish_row(methods: list[str], robots: list[int], budgets: list[str]) -> dict:
+    """Claims, figures and the executed report of a small finished comparison (cells not
+    counted); ``robot_steps`` holds its settings × methods."""
+    from suite.study.runner import run_study
+    from suite.study.spec import load_spec
+
+    spec_text = (
+        'kind = "evaluate"\ncheck = "comparison"\nfigure = "bench"\nclaim = "bench"\n'
+        "[world]\nheight = 6\nwidth = 6\n"
+        f"[quick]\nseeds = 2\nepisodes = 3\nrobots = {robots}\nbudget = [{', '.join(budgets)}]\n"
+        f"methods = {json.dumps(methods)}\n"
+    )
+    with tempfile.TemporaryDirectory() as folder:
+        home = Path(folder)
+        (home / "studies").mkdir()
+        (home / "studies" / "benchfinish.toml").write_text(spec_text)
+        spec = load_spec("benchfinish", home / "studies")
+        start = time.perf_counter()
+        out = run_study(
+            "benchfinish",
+            quick=True,
+            results_dir=home / "results",
+            reports_dir=home / "reports",
+            progress=False,
+            spec=spec,
+        )
+        total = time.perf_counter() - start
+        meta = json.loads((out / "meta.json").read_text())
+    return {
+        "benchmark": "finish_seconds",
+        "method": "",
+        "seconds": total - meta["cell_wall_seconds_total"],
+        "robot_steps": len(methods) * len(robots) * len(budgets),  # settings × methods
+    }
+
+
+def run(quick: bool = False, out_dir: str | Path = "results/bench") -> pd.DataFrame:
+    """Measure every part and write ``out_dir/costs.csv``; returns the table."""
+    rows = bound_rows(quick) + eval_rows(quick) + train_rows(quick)
+    start = worker_start_row()
+    rows += [start, cell_overhead_row(quick, start["seconds"]), *finish_rows()]
+    table = pd.DataFrame(rows)
+    for column in ("height", "width", "n_robots", "budget_moves", "robot_steps"):
+        table[column] = table[column].astype("Int64")  # integers, blank where not a world's
+    write_csv_atomic(table, Path(out_dir) / "costs.csv")
+    return table
+
+
+def format_table(table: pd.DataFrame) -> str:
+    lines = []
+    for r in table.itertuples():
+        world = (
+            f"{int(r.height)}×{int(r.width)}, {int(r.n_robots)} robots, {int(r.budget_moves)} moves"
+            if not pd.isna(getattr(r, "height", np.nan))
+            else ""
+        )
+        rate = f"{r.per_s:>10,.0f}/s" if not pd.isna(getattr(r, "per_s", np.nan)) else " " * 12
+        lines.append(f"{r.benchmark:<22} {r.method:<16} {r.seconds:>9.3f} s {rate}  {world}")
+    return "\n".join(lines)

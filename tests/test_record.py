@@ -70,7 +70,9 @@ def _check_record(results, reports):
         rows = pd.read_csv(results / name / "rows.csv.gz")
         assert len(rows) and rows["cell"].nunique() == meta["cells"]
         spec = load_spec(name)
-        assert {f"{name}.png", f"{name}.pdf"} <= {p.name for p in (results / name).iterdir()}
+        # a study's figures are named by its check (`beyond`'s is versus_sspg.png)
+        drawn = {p.name for p in (results / name).iterdir()}
+        assert {f"{spec.check}.png", f"{spec.check}.pdf"} <= drawn, f"{name}: no figure in {drawn}"
         assert (reports / f"{name}.ipynb").is_file() and (reports / f"{name}.html").is_file()
         assert spec.deviations, f"{name}: the spec states no deviation from the paper"
     size = sum(

@@ -46,16 +46,24 @@ def audit(results: Path) -> dict[str, dict[str, str | None]]:
     }
 
 
+def _made_by(made: dict[str, list[str]]) -> str:
+    """``656fdd1`` alone, or ``656fdd1`` (ablation, …) and ``991dce7`` (beyond) where the record's
+    studies were made at more than one commit."""
+    if len(made) == 1:
+        return f"`{next(iter(made))}`"
+    parts = [f"`{c}` ({', '.join(f'`{n}`' for n in names)})" for c, names in made.items()]
+    return ", ".join(parts[:-1]) + " and " + parts[-1]
+
+
 def provenance(results: Path) -> str:
     """Which code made the record (the commits its metas name) and whether every stored cell
     verifies against this checkout's code."""
-    commits: list[str] = []
+    made: dict[str, list[str]] = {}  # commit → the studies it made, in the record's order
     for name in record_studies():
         meta = results / name / "meta.json"
         if meta.is_file():
-            commit = json.loads(meta.read_text())["git_commit"][:7]
-            if commit not in commits:
-                commits.append(commit)
+            made.setdefault(json.loads(meta.read_text())["git_commit"][:7], []).append(name)
+    commits = list(made)
     if not commits:
         return "*(no study of the record has finished)*"
     found = audit(results)
@@ -64,7 +72,7 @@ def provenance(results: Path) -> str:
     bad = {n: k for n, k in bad.items() if k}
     line = (
         f"**Code.** The record's cells were made at commit{'s' if len(commits) > 1 else ''} "
-        f"{', '.join(f'`{c}`' for c in commits)} (clean tree). "
+        f"{_made_by(made)} (clean tree). "
     )
     if not bad:
         return line + (

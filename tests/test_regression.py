@@ -121,4 +121,9 @@ def test_the_study_is_deterministic(first):
         again = pd.read_csv(io.StringIO(rows.to_csv(index=False)), dtype={"cell": str})
         stored = first[first["cell"] == key].reset_index(drop=True)
         cols = [c for c in stored.columns if c not in WALL]
-        assert len(stored) and stored[cols].equals(again[cols]), cell["method"]
+        assert len(stored), cell["method"]
+        # exact values; dtypes apart (in the study's whole file a learner's train_episodes is a
+        # float column, since the heuristics' rows leave it empty)
+        pd.testing.assert_frame_equal(
+            stored[cols], again[cols], check_dtype=False, check_exact=True, obj=cell["method"]
+        )

@@ -463,6 +463,39 @@ def test_a_study_in_the_current_folder_comes_first_and_results_go_under_it(
     assert (tmp_path / "results" / "tiny" / "quick" / "rows.csv.gz").is_file()
 
 
+def test_a_spec_that_cannot_be_read_is_left_out_and_stops_only_its_own_run(
+    tmp_path, monkeypatch, capsys
+):
+    from suite.study import spec as spec_module
+    from suite.study.spec import record_studies
+
+    monkeypatch.setattr(spec_module, "_WARNED", set())
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "studies").mkdir()
+    (tmp_path / "studies" / "tiny-old.toml").write_text(TINY)  # not a study name
+    (tmp_path / "studies" / "draft.toml").write_text("kind = [\n")  # not TOML
+    with pytest.warns(RuntimeWarning) as caught:
+        names = available_studies()
+        record = record_studies()
+    said = " | ".join(str(w.message) for w in caught)
+    assert "tiny-old.toml: a study's name is letters, digits and underscores" in said
+    assert "draft.toml: not valid TOML" in said
+    assert "tiny-old" not in names and "draft" in names and "comparison" in names
+    shipped = [p.stem for p in spec_module.STUDIES_DIR.glob("*.toml")]
+    assert set(record) <= set(shipped) and "comparison" in record and "draft" not in record
+    # the shipped studies, --help and the dry run still work beside them (each file was named
+    # once in this process: no second warning)
+    assert "--dry-run" in _help(capsys)
+    assert study_main(["scaling", "--quick", "--dry-run", "--no-progress"]) == 0
+    assert "nothing written" in capsys.readouterr().out
+    # the broken spec stops its own run, with one line naming the file, before any work
+    for name, why in (("draft", "draft.toml: not valid TOML"), ("tiny-old", "letters, digits")):
+        with pytest.raises(SystemExit) as stop:
+            study_main([name, "--quick", "--no-progress"])
+        assert stop.value.code == 2 and why in capsys.readouterr().err
+    assert not (tmp_path / "results").exists()
+
+
 def _help(capsys):
     with pytest.raises(SystemExit):
         study_main(["--help"])

@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import re
 import sys
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -348,15 +349,40 @@ def spec_path(name: str, directory: Path | None = None) -> Path | None:
     return None
 
 
+_WARNED: set[str] = set()
+
+
+def _left_out(why: str) -> None:
+    """A spec that listing cannot use: named in a warning (once per process) and left out; only
+    the spec a run asks for can stop it."""
+    if why not in _WARNED:
+        _WARNED.add(why)
+        warnings.warn(f"study spec left out: {why}", RuntimeWarning, stacklevel=3)
+
+
 def available_studies(directory: Path | None = None) -> list[str]:
-    """Names of the studies with a spec file (see ``study_dirs``)."""
-    return sorted({p.stem for folder in study_dirs(directory) for p in folder.glob("*.toml")})
+    """Names of the studies with a spec file (see ``study_dirs``). A file whose name is not a
+    study name (letters, digits and underscores) is named in a warning and left out."""
+    names = set()
+    for folder in study_dirs(directory):
+        for path in sorted(folder.glob("*.toml")):
+            if NAME.fullmatch(path.stem):
+                names.add(path.stem)
+            else:
+                _left_out(f"{path}: a study's name is letters, digits and underscores")
+    return sorted(names)
 
 
 def record_studies(directory: Path | None = None) -> list[str]:
     """What ``all`` runs: the studies of the record (``record`` not false), in the order of their
-    paper figures (Fig. 2 to Fig. 6), then by name."""
-    specs = [load_spec(name, directory) for name in available_studies(directory)]
+    paper figures (Fig. 2 to Fig. 6), then by name. A spec that cannot be read is named in a
+    warning and left out."""
+    specs = []
+    for name in available_studies(directory):
+        try:
+            specs.append(load_spec(name, directory))
+        except ValueError as err:
+            _left_out(str(err))
     numbers = [re.findall(r"\d+", spec.figure) for spec in specs]
     order = sorted(
         (int(n[0]) if n else 99, spec.name) for spec, n in zip(specs, numbers) if spec.record

@@ -114,7 +114,7 @@ def test_a_spec_can_name_the_new_method_and_input(toy, tmp_path):
     (tmp_path / "toy.toml").write_text(
         'kind = "evaluate"\ncheck = "comparison"\n[world]\nheight = 5\nwidth = 5\n'
         '[paper]\nmethods = ["toy_learner", "sspg"]\nobs_mode = ["toy"]\nrobots = [2]\n'
-        "train_timesteps = 64\n[quick]\nmethods = []\n"
+        "train_timesteps = 64\n"
     )
     cells = expand(load_spec("toy", tmp_path), quick=False)
     assert {(c["method"], c["world"]["obs_mode"]) for c in cells} == {

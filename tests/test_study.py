@@ -90,6 +90,84 @@ def test_bad_spec_names_the_key(tmp_path):
         load_spec("bad3", tmp_path)
 
 
+PAPER_ONLY = TINY.split("[quick]")[0]
+LEARNER = TINY.replace('methods = ["rw", "sspg"]', 'methods = ["ppo", "mf_lstm_dqn"]')
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        (TINY.replace('["rw", "sspg"]', "[]", 1), r"\[paper\] methods must name at least one"),
+        (TINY.replace('methods = ["rw", "sspg"]\n', "", 1), r"\[paper\] methods must name at"),
+        (TINY.replace('["rw", "sspg"]', '["rw", "sspg", "rw"]', 1), r"\['rw'\] more than once"),
+        (TINY.replace('["rw", "sspg"]', '"rw"', 1), "must be a list of method names"),
+        (
+            LEARNER.replace("seeds = 2\n", 'seeds = 2\nobs_mode = ["paper", "paper"]\n', 1),
+            r"obs_mode must name each input once, got \['paper'\]",
+        ),
+        (
+            LEARNER + "[hyperparameters.ppo]\ngamma = 1.5\n",
+            r"\[hyperparameters.ppo\] gamma must be a number in \[0, 1\], got 1.5",
+        ),
+        (
+            LEARNER + '[hyperparameters.ppo]\nlearning_rate = "fast"\n',
+            "learning_rate must be a number, got 'fast'",
+        ),
+        (
+            LEARNER + "[hyperparameters.mf_lstm_dqn]\nhidden_size = -4\n",
+            "hidden_size must be an integer ≥ 1, got -4",
+        ),
+        (
+            LEARNER + "[hyperparameters.mf_lstm_dqn]\nshared = 1\n",
+            "shared must be true or false, got 1",
+        ),
+        (
+            LEARNER + "[variants.ppo]\nslow = { learning_rate = 0 }\n",
+            r"\[variants.ppo\] slow learning_rate must be a number > 0, got 0",
+        ),
+        (TINY.split("[paper]")[0], r"a spec needs a \[paper\] or a \[quick\] table"),
+    ],
+)
+def test_a_spec_is_checked_whole_when_read(tmp_path, text, message):
+    (tmp_path / "bad.toml").write_text(text)
+    with pytest.raises(ValueError, match=message):
+        load_spec("bad", tmp_path)
+
+
+def test_a_scale_the_spec_does_not_give_is_refused_before_any_work(tmp_path, capsys):
+    (tmp_path / "studies").mkdir()
+    (tmp_path / "studies" / "paper_only.toml").write_text(PAPER_ONLY)
+    results = tmp_path / "results"
+    spec = load_spec("paper_only", tmp_path / "studies")
+    assert expand(spec, quick=False)  # its paper scale is whole
+    with pytest.raises(SystemExit) as stop:
+        study_main(
+            [
+                "paper_only",
+                "--quick",
+                "--studies",
+                str(tmp_path / "studies"),
+                "--results",
+                str(results),
+                "--no-progress",
+            ]
+        )
+    assert stop.value.code == 2
+    assert (
+        "paper_only.toml has no [quick] table (run it without --quick)" in capsys.readouterr().err
+    )
+    assert not results.exists()
+    # the values a spec may give pass: each learner's defaults, and SB3's gradient_steps = -1
+    ok = LEARNER + "[hyperparameters.ppo]\ngamma = 1.0\nent_coef = 0.0\n"
+    ok += '[hyperparameters.mf_lstm_dqn]\nlearning_starts = 0\ntarget = "boltzmann"\n'
+    (tmp_path / "ok.toml").write_text(ok)
+    assert load_spec("ok", tmp_path).hyperparameters["ppo"]["gamma"] == 1.0
+    (tmp_path / "dqn.toml").write_text(
+        TINY.replace('["rw", "sspg"]', '["dqn"]') + "[hyperparameters.dqn]\ngradient_steps = -1\n"
+    )
+    assert load_spec("dqn", tmp_path).hyperparameters["dqn"]["gradient_steps"] == -1
+
+
 def test_outputs_and_resume(studies, tmp_path):
     spec = load_spec("tiny", studies)
     results, reports = tmp_path / "results", tmp_path / "reports"
@@ -566,6 +644,7 @@ def test_all_runs_the_record_in_figure_order_and_leaves_side_studies_out(tmp_pat
         "transfer",
     ]
     body = 'kind = "evaluate"\ncheck = "objectives"\n[world]\nheight = 4\nwidth = 4\n'
+    body += '[paper]\nmethods = ["rw"]\n'
     (tmp_path / "b.toml").write_text('figure = "Fig. 3"\n' + body)
     (tmp_path / "a.toml").write_text('figure = "Fig. 10"\n' + body)
     (tmp_path / "side.toml").write_text('figure = "Fig. 2"\nrecord = false\n' + body)

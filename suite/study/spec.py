@@ -19,6 +19,7 @@ changes in the sweep, and changing one hyperparameter reruns that learner's cell
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
 import sys
 import warnings
@@ -214,7 +215,18 @@ def _methods(where: str, value: Any) -> tuple[str, ...]:
                 f"{where.removesuffix(' methods')} method must be one of {sorted(METHODS)}, got "
                 f"{method!r}"
             )
+    _distinct(where, "method", value)
     return tuple(value)
+
+
+def _distinct(where: str, what: str, values: list[Any]) -> None:
+    """A list of a spec must not be empty nor name one entry twice (cells would be counted and
+    run twice)."""
+    if not values:
+        raise ValueError(f"{where} must name at least one {what}, got []")
+    twice = sorted({v for v in values if values.count(v) > 1}, key=str)
+    if twice:
+        raise ValueError(f"{where} must name each {what} once, got {twice} more than once")
 
 
 def _modes(where: str, value: Any) -> tuple[str, ...]:
@@ -222,6 +234,7 @@ def _modes(where: str, value: Any) -> tuple[str, ...]:
     for mode in values:
         if mode not in obs_modes():
             raise ValueError(f"{where} must be a list of {obs_modes()}, got {mode!r}")
+    _distinct(where, "input", values)
     return tuple(values)
 
 
@@ -314,7 +327,12 @@ class StudySpec:
     """The claims (their text in ``claims.json``) the README's headline shows."""
 
     def scale(self, quick: bool) -> Scale:
-        return self.scales["quick" if quick else "paper"]
+        """The ``[quick]`` or ``[paper]`` scale; ValueError if the spec has no such table."""
+        which = "quick" if quick else "paper"
+        if which not in self.scales:
+            hint = " (run it without --quick)" if quick else " (run it with --quick)"
+            raise ValueError(f"{self.path.name} has no [{which}] table{hint}")
+        return self.scales[which]
 
     def warnings(self, quick: bool, seeds: int | None = None) -> list[str]:
         """What a reader of this run's numbers must be told (fewer than 5 seeds at paper scale)."""
@@ -428,7 +446,15 @@ def load_spec(name: str, directory: Path | None = None) -> StudySpec:
         EnvConfig(**world)  # validates the base world
     except TypeError as err:
         raise ValueError(f"{where}: [world] {err}") from None
-    scales = {s: Scale.parse(f"{where}: [{s}]", data.get(s, {}), world) for s in ("paper", "quick")}
+    given = [s for s in ("paper", "quick") if s in data]
+    if not given:
+        raise ValueError(f"{where}: a spec needs a [paper] or a [quick] table, or both")
+    scales: dict[str, Scale] = {s: Scale.parse(f"{where}: [{s}]", data[s], world) for s in given}
+    for which, scale in scales.items():
+        if kind == "evaluate" and not scale.methods:  # the other kinds train the paper's learner
+            raise ValueError(
+                f"{where}: [{which}] methods must name at least one method (none given)"
+            )
     for key in ("figure", "claim"):
         if not isinstance(data.get(key, ""), str):
             raise ValueError(f"{where}: {key} must be a string, got {data[key]!r}")
@@ -480,7 +506,50 @@ def _check_hyperparameters(where: str, table: Any) -> dict[str, dict[str, Any]]:
                 f"{where}: [hyperparameters.{method}] has unknown keys {bad}; "
                 f"allowed: {sorted(allowed)}"
             )
+        for key, value in params.items():
+            _check_option(f"{where}: [hyperparameters.{method}] {key}", value, allowed[key], key)
     return {method: dict(params) for method, params in table.items()}
+
+
+#: options that are probabilities or fractions, in [0, 1]
+_UNIT = {
+    "gamma",
+    "gae_lambda",
+    "exploration_fraction",
+    "exploration_initial_eps",
+    "exploration_final_eps",
+    "prioritized_alpha",
+    "prioritized_beta0",
+}
+#: integer options that may be 0 (the rest of the integers are ≥ 1)
+_MAY_BE_ZERO = {"learning_starts"}
+
+
+def _check_option(where: str, value: Any, default: Any, key: str) -> None:
+    """One learner option against its default's type and its range, before any cell runs:
+    ValueError naming the option, what it must be and what it was."""
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise ValueError(f"{where} must be true or false, got {value!r}")
+    elif isinstance(default, int):
+        low = 0 if key in _MAY_BE_ZERO else 1
+        # SB3's gradient_steps = -1: as many gradient steps as environment steps
+        if not _is_int(value) or (value < low and not (key == "gradient_steps" and value == -1)):
+            raise ValueError(f"{where} must be an integer ≥ {low}, got {value!r}")
+    elif isinstance(default, float):
+        if not _is_number(value) or not math.isfinite(value):
+            raise ValueError(f"{where} must be a number, got {value!r}")
+        if key in _UNIT and not 0 <= value <= 1:
+            raise ValueError(f"{where} must be a number in [0, 1], got {value!r}")
+        if key == "ent_coef" and value < 0:
+            raise ValueError(f"{where} must be a number ≥ 0, got {value!r}")
+        if key not in _UNIT and key != "ent_coef" and value <= 0:
+            raise ValueError(f"{where} must be a number > 0, got {value!r}")
+    elif isinstance(default, str):
+        if not isinstance(value, str):
+            raise ValueError(f"{where} must be a string, got {value!r}")
+    elif isinstance(default, dict) and not isinstance(value, dict):
+        raise ValueError(f"{where} must be a table, got {value!r}")
 
 
 def _check_variants(where: str, table: Any) -> dict[str, dict[str, dict[str, Any]]]:
@@ -512,6 +581,12 @@ def _check_variants(where: str, table: Any) -> dict[str, dict[str, dict[str, Any
                     f"{where}: [variants.{method}] {name} must be a non-empty table of options "
                     f"of {method!r}; unknown: {bad}; allowed: {sorted(allowed)}"
                 )
+            defaults = getattr(METHODS[method], "hyperparameters", {})
+            for key, value in params.items():
+                if key != "meanfield":
+                    _check_option(
+                        f"{where}: [variants.{method}] {name} {key}", value, defaults[key], key
+                    )
             if "meanfield" in params:
                 try:
                     MeanFieldConfig.from_dict(dict(params["meanfield"]))

@@ -547,7 +547,6 @@ def test_a_spec_that_cannot_be_read_is_left_out_and_stops_only_its_own_run(
     from suite.study import spec as spec_module
     from suite.study.spec import record_studies
 
-    monkeypatch.setattr(spec_module, "_WARNED", set())
     monkeypatch.chdir(tmp_path)
     (tmp_path / "studies").mkdir()
     (tmp_path / "studies" / "tiny-old.toml").write_text(TINY)  # not a study name
@@ -561,8 +560,7 @@ def test_a_spec_that_cannot_be_read_is_left_out_and_stops_only_its_own_run(
     assert "tiny-old" not in names and "draft" in names and "comparison" in names
     shipped = [p.stem for p in spec_module.STUDIES_DIR.glob("*.toml")]
     assert set(record) <= set(shipped) and "comparison" in record and "draft" not in record
-    # the shipped studies, --help and the dry run still work beside them (each file was named
-    # once in this process: no second warning)
+    # the shipped studies, --help and the dry run still work beside them
     assert "--dry-run" in _help(capsys)
     assert study_main(["scaling", "--quick", "--dry-run", "--no-progress"]) == 0
     assert "nothing written" in capsys.readouterr().out

@@ -83,8 +83,6 @@ class Rates:
 
     #: learner → robot-steps of training per second on the Fig. 4 world (learners.csv)
     train: dict[str, float] = field(default_factory=dict)
-    #: learners.csv's world
-    train_world: World | None = None
     #: learner → world → (fixed seconds, robot-steps per second) of training (costs.csv)
     train_costs: dict[str, dict[World, tuple[float, float]]] = field(default_factory=dict)
     #: env.csv's worlds: (height, width, robots) → {"rollout": .., "sspg": .., "planner": ..}
@@ -177,8 +175,6 @@ def load_rates(results_dir: str | os.PathLike) -> Rates:
         for row in _rows(path):
             if row.get("benchmark") == "training_robot_steps" and row.get("method"):
                 rates.train[row["method"]] = float(row["per_s"])
-                if row.get("height"):
-                    rates.train_world = _world_of(row)
     path = bench_file(results_dir, "env.csv")
     if path is not None:
         rates.sources["env.csv"] = path

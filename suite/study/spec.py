@@ -367,15 +367,11 @@ def spec_path(name: str, directory: Path | None = None) -> Path | None:
     return None
 
 
-_WARNED: set[str] = set()
-
-
 def _left_out(why: str) -> None:
-    """A spec that listing cannot use: named in a warning (once per process) and left out; only
-    the spec a run asks for can stop it."""
-    if why not in _WARNED:
-        _WARNED.add(why)
-        warnings.warn(f"study spec left out: {why}", RuntimeWarning, stacklevel=3)
+    """A spec that listing cannot use: named in a warning and left out; only the spec a run asks
+    for can stop it. The warning is issued from one place per reason, so Python's default filter
+    shows each message once per process."""
+    warnings.warn(f"study spec left out: {why}", RuntimeWarning, stacklevel=2)
 
 
 def available_studies(directory: Path | None = None) -> list[str]:

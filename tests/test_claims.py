@@ -325,6 +325,62 @@ def test_comparison_tests_the_methods_beyond_the_paper_against_sspg_both_ways():
     assert _verdicts(flipped, label + " in every setting") == ["confirmed"]
 
 
+# ------------------------------------------------------------------ beyond: versus SSPG
+BEYOND_METHODS = (("sspg", "paper"), ("rollout", "paper"), ("ppo_residual", "team_gains"))
+RESIDUAL = "PPO-residual (with patches and SSPG-sequential gains) beats SSPG episode by episode"
+
+
+def test_versus_sspg_judges_each_method_against_sspg_both_ways():
+    def objective(rollout, residual):
+        return lambda method, mode, scenario, n: {
+            "sspg": 100.0,
+            "rollout": rollout,
+            "ppo_residual": residual,
+        }[method]
+
+    ahead = check_claim("versus_sspg", _team_rows(objective(112.0, 95.0), methods=BEYOND_METHODS))
+    _check_records(ahead)
+    assert all(r["claim"].startswith("[beyond the paper] ") for r in ahead)
+    # both scenarios × 3 robot counts, each method against SSPG, then "in every setting"
+    assert len(_verdicts(ahead, "Rollout beats SSPG episode by episode (")) == 6
+    assert set(_verdicts(ahead, "Rollout beats SSPG episode by episode (")) == {"confirmed"}
+    assert _verdicts(ahead, "Rollout beats SSPG episode by episode in every") == ["confirmed"]
+    assert set(_verdicts(ahead, RESIDUAL + " (")) == {"refuted"}
+    assert _verdicts(ahead, RESIDUAL + " in every setting") == ["refuted"]
+    rollout = next(r for r in ahead if "Rollout beats SSPG episode by episode (" in r["claim"])
+    assert rollout["value"] == pytest.approx(1.12, abs=0.02) and rollout["threshold"] == 1.0
+    assert rollout["detail"]["input"] is None  # a planner reads no input
+    flipped = check_claim("versus_sspg", _team_rows(objective(90.0, 108.0), methods=BEYOND_METHODS))
+    assert _verdicts(flipped, "Rollout beats SSPG episode by episode in every") == ["refuted"]
+    assert _verdicts(flipped, RESIDUAL + " in every setting") == ["confirmed"]
+    even = check_claim(
+        "versus_sspg", _team_rows(objective(100.0, 100.0), seeds=3, methods=BEYOND_METHODS)
+    )
+    assert "inconclusive" in _verdicts(even, "Rollout beats SSPG episode by episode (")
+    assert "confirmed" not in _verdicts(even, "episode by episode in every setting")
+
+
+def test_versus_sspg_divides_each_episode_by_sspgs_on_the_same_episode():
+    """SSPG's episodes differ widely (60 to 240 nats), and rollout earns 1.05× SSPG's on each:
+    every ratio is 1.05, so the interval is a point. Matched by episode, not by mean."""
+    rows = _team_rows(lambda *a: 0.0, seeds=4, robots=(5,), methods=BEYOND_METHODS[:2])
+    sspg = 60.0 + 30.0 * rows["seed"] + 60.0 * rows["episode"]
+    rows["objective"] = np.where(rows["method"] == "rollout", 1.05 * sspg, sspg)
+    records = check_claim("versus_sspg", rows)
+    r = next(r for r in records if "(team budget 40%" in r["claim"])
+    assert r["verdict"] == "confirmed" and r["value"] == pytest.approx(1.05, rel=1e-12)
+    assert r["detail"]["worst_episode_ratio"] == pytest.approx(1.05, rel=1e-12)
+    assert r["detail"]["episodes"] == 8 and r["detail"]["seeds"] == 4
+    # the same objectives with SSPG's episodes shuffled against rollout's: no longer a point
+    swapped = rows.copy()
+    sspg_rows = swapped["method"] == "sspg"
+    swapped.loc[sspg_rows, "objective"] = swapped.loc[sspg_rows, "objective"].to_numpy()[::-1]
+    shuffled = next(
+        r for r in check_claim("versus_sspg", swapped) if "(team budget 40%" in r["claim"]
+    )
+    assert shuffled["detail"]["worst_episode_ratio"] < 1.0
+
+
 # ---------------------------------------------------------------------------------- Fig. 6
 def _distribution_rows(mf_spread, sspg_spread, seeds=5, episodes=6, n=7):
     rows = []
@@ -431,6 +487,7 @@ def test_seed_table_is_the_mean_over_seed_means_with_halls_interval():
         ("sensitivity", lambda: _sensitivity_rows(lambda m, ell, side, seed: 10.0 + seed, seeds=3)),
         ("ablation", lambda: _ablation_rows(lambda v, mode, n, seed: 10.0 + seed, seeds=3)),
         ("transfer", lambda: _transfer_rows(lambda n, m, seed: 10.0 + seed, seeds=3)),
+        ("versus_sspg", lambda: _team_rows(lambda *a: 10.0, seeds=3, methods=BEYOND_METHODS)),
     ],
 )
 def test_every_figure_is_drawn_as_png_and_pdf(check, rows, tmp_path):

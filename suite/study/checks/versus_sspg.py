@@ -50,7 +50,7 @@ def episode_ratios(rows: pd.DataFrame) -> pd.DataFrame:
     others = teams[teams["method"] != REFERENCE].copy()
     if base.empty or others.empty:
         return others.iloc[0:0]
-    joined = others.join(base[[c for c in agg]], on=EPISODE, rsuffix="_sspg")
+    joined = others.join(base[list(agg)].add_suffix("_sspg"), on=EPISODE)
     joined = joined.dropna(subset=["objective_sspg"])
     joined["ratio"] = joined["objective"] / joined["objective_sspg"]
     return joined

@@ -156,3 +156,23 @@ def residual_variance(config: EnvConfig, paths: Sequence[Sequence[Sequence[int]]
     state = InformationState(prior, "eq4", capacity=len(set(cells)))
     state.reset(dict.fromkeys(cells))
     return state.posterior_variance().reshape(config.height, config.width).copy()
+
+
+def steps_in_place(path: Sequence[Sequence[int]]) -> int:
+    """How many moves of one robot's path (its cells, start first) left it where it was: the
+    moves off the grid (every admissible move changes the cell)."""
+    return sum(1 for a, b in zip(path[:-1], path[1:]) if tuple(a) == tuple(b))
+
+
+def off_grid_share(rows: pd.DataFrame, by: Sequence[str] = ("method", "obs_mode")) -> pd.DataFrame:
+    """The share of robot-steps spent on moves off the grid, per group of ``by``, from the rows'
+    ``path`` column (JSON, one robot's cells per row): columns ``steps`` and ``off_grid``."""
+    import json
+
+    moves = rows["path"].map(lambda p: len(json.loads(p)) - 1)
+    stayed = rows["path"].map(lambda p: steps_in_place(json.loads(p)))
+    keys = [rows[k].fillna("") if k in rows else pd.Series("", index=rows.index) for k in by]
+    frame = pd.DataFrame({"steps": moves, "stayed": stayed})
+    grouped = frame.groupby([k.rename(n) for k, n in zip(keys, by)], sort=True).sum()
+    grouped["off_grid"] = grouped["stayed"] / grouped["steps"]
+    return grouped[["steps", "off_grid"]].reset_index()

@@ -142,8 +142,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             policy = cls.load(args.model, config, solution=args.solution)
         else:
             policy = cls.load(args.model, config)
-    except ValueError as err:
-        parser.error(str(err))
+    except ValueError as err:  # one line naming what was wrong (no usage block); exit 2
+        print(f"{parser.prog}: error: {err}", file=sys.stderr)
+        raise SystemExit(2) from None
     extra = (
         {"model": str(args.model), "solution": args.solution or "policy"} if args.model else None
     )

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import gzip
 import json
+import math
 import os
 import tempfile
 from collections.abc import Iterator
@@ -15,6 +16,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 
@@ -52,9 +54,38 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
     return Path(path)
 
 
-def write_json_atomic(path: str | os.PathLike, data: Any) -> Path:
-    """Write ``data`` as indented JSON atomically (objects JSON cannot hold are written as repr)."""
-    return write_text_atomic(path, json.dumps(data, indent=2, default=repr))
+def standard_json(data: Any) -> Any:
+    """``data`` as standard JSON can hold it (RFC 8259 has no NaN or Infinity, which strict
+    parsers such as JavaScript's ``JSON.parse`` and ``jq`` refuse): NaN becomes null, ±infinity the
+    strings ``"inf"`` and ``"-inf"`` (``float("inf")`` reads them back), numpy scalars plain
+    numbers; dicts, lists and tuples are converted throughout."""
+    if isinstance(data, dict):
+        return {k: standard_json(v) for k, v in data.items()}
+    if isinstance(data, (list, tuple)):
+        return [standard_json(v) for v in data]
+    if isinstance(data, (bool, np.bool_)):
+        return bool(data)
+    if isinstance(data, np.integer):
+        return int(data)
+    if isinstance(data, (float, np.floating)):
+        value = float(data)
+        if math.isnan(value):
+            return None
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return value
+    return data
+
+
+def json_text(data: Any, indent: int | None = 2, default: Any = repr) -> str:
+    """``data`` as standard JSON text (``standard_json``; objects JSON cannot hold are written by
+    ``default``)."""
+    return json.dumps(standard_json(data), indent=indent, default=default, allow_nan=False)
+
+
+def write_json_atomic(path: str | os.PathLike, data: Any, default: Any = repr) -> Path:
+    """Write ``data`` as indented standard JSON atomically (``json_text``)."""
+    return write_text_atomic(path, json_text(data, default=default))
 
 
 def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> Path:

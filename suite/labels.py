@@ -34,7 +34,7 @@ __all__ = [
 ]
 
 #: suffixes a label may carry that keep its learner's style: a checkpoint, a named variant
-_SUFFIX = re.compile(r"( after \d+ episodes|, [^()]+)$")
+_SUFFIX = re.compile(r"( after [\d,]+ (episodes|robot-steps)|, [^()]+)$")
 
 
 def learns(method: str) -> bool:
@@ -73,21 +73,30 @@ def beyond_paper_methods() -> list[str]:
 
 
 def labels(rows: pd.DataFrame) -> pd.Series:
-    """Each row's label: the method, the learner's input, and the training length where one
-    learner was evaluated at several (the uncertainty study's checkpoints)."""
+    """Each row's label: the method, the learner's input, its form (MF-LSTM-DQN's ", shared
+    network"; a study's variant), and the training length where one learner was evaluated at
+    several (the uncertainty study's checkpoints)."""
     modes = rows["obs_mode"] if "obs_mode" in rows else pd.Series(None, index=rows.index)
     out = pd.Series(
         [label_of(m, o) for m, o in zip(rows["method"], modes)], index=rows.index, dtype=object
     )
+    variant = rows["variant"] if "variant" in rows else pd.Series(None, index=rows.index)
+    if "networks" in rows:  # MF-LSTM-DQN with one network shared by every robot (not a variant)
+        shared = (rows["networks"] == "shared") & variant.isna()
+        out = out.where(~shared, out + ", shared network")
     if "variant" in rows:  # a study's variant of a learner (an ablation): ", no mean action"
-        variant = rows["variant"]
         out = out.where(variant.isna(), out + ", " + variant.astype(str).str.replace("_", " "))
-    if "train_episodes" not in rows:
-        return out
-    stages = rows.groupby(out)["train_episodes"].nunique()
-    several = out.map(stages).fillna(0) > 1
-    episodes = rows["train_episodes"].astype("Int64").astype(str)
-    return out.where(~several, out + " after " + episodes + " episodes")
+    if "train_episodes" in rows:
+        stages = rows.groupby(out)["train_episodes"].nunique()
+        several = out.map(stages).fillna(0) > 1
+        episodes = rows["train_episodes"].astype("Int64").astype(str)
+        out = out.where(~several, out + " after " + episodes + " episodes")
+    if "train_timesteps" in rows:  # checkpoints in robot-steps (the comparison's)
+        stages = rows.groupby(out)["train_timesteps"].nunique()
+        several = out.map(stages).fillna(0) > 1
+        steps = rows["train_timesteps"].map(lambda v: "" if pd.isna(v) else f"{int(v):,}")
+        out = out.where(~several, out + " after " + steps + " robot-steps")
+    return out
 
 
 def label_order(labels_: pd.Series | list[str]) -> list[str]:

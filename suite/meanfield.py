@@ -11,6 +11,10 @@ the observation. ``zeroed`` makes it zeros throughout (the observation keeps its
 ablation of the paper's mean field, for any learner. Every learner uses
 ``MeanFieldConfig.of_actions`` and ``MeanFieldObservation``: one definition.
 The parameter-shared Stable-Baselines3 VecEnv built on them is ``suite.vecenv.MeanFieldVecEnv``.
+
+A learner's observation of robot i is the world's observation, its mean action, then its
+admissible moves (8 entries, 1 where the move stays on the grid: the paper's action set A(v)),
+which every learner masks its actions and targets by (``suite.methods.masking``).
 """
 
 from __future__ import annotations
@@ -23,7 +27,7 @@ import numpy as np
 from gymnasium import spaces
 
 from suite.env import MOVES, EnvConfig, InfoSamplingEnv
-from suite.env.rules import observation_dim
+from suite.env.rules import move_targets, observation_dim
 
 N_ACTIONS = len(MOVES)
 
@@ -112,7 +116,8 @@ def mean_action_batch(
 
 
 class MeanFieldObservation:
-    """Builds each robot's observation: the env's observation followed by its mean action."""
+    """Builds each robot's observation: the env's observation, its mean action and its admissible
+    moves (``learner_observations``)."""
 
     def __init__(self, meanfield: MeanFieldConfig | None = None) -> None:
         self.meanfield = meanfield or MeanFieldConfig()
@@ -128,17 +133,32 @@ class MeanFieldObservation:
     def __call__(
         self, env: InfoSamplingEnv, observations: dict[str, np.ndarray] | np.ndarray
     ) -> np.ndarray:
-        """(n, obs_dim + 8) float32 batch, robots in index order, from the env's dict or array."""
+        """(n, obs_dim + 16) float32 batch, robots in index order, from the env's dict or
+        array."""
+        positions = np.asarray(env.positions)
         if self.previous is None:
-            mf = np.zeros((len(env.positions), N_ACTIONS))
+            mf = np.zeros((len(positions), N_ACTIONS))
         else:
-            positions = np.asarray(env.positions)
             mf = self.meanfield.of_actions(self.previous[None], positions[None])[0]
         if isinstance(observations, dict):
             observations = np.stack([observations[a] for a in env.possible_agents])
-        return np.concatenate([observations, mf], axis=1).astype(np.float32)
+        return learner_observations(env.config, observations[None], mf[None], positions[None])[0]
+
+
+def learner_observations(
+    config: EnvConfig, world: np.ndarray, meanact: np.ndarray, positions: np.ndarray
+) -> np.ndarray:
+    """(E, n, obs_dim + 16) float32: E worlds' observations (E, n, obs_dim), then the robots'
+    mean actions (E, n, 8), then their admissible moves at ``positions`` (E, n, 2)."""
+    _, ok = move_targets(config, positions)
+    return np.concatenate([world, meanact, ok], axis=-1, dtype=np.float32)
+
+
+#: entries a learner's observation adds to the world's: the mean action and the admissible moves
+LEARNER_EXTRA = 2 * N_ACTIONS
 
 
 def observation_space(config: EnvConfig) -> spaces.Box:
-    """The robot observation space of a config, with the mean action appended."""
-    return spaces.Box(0.0, 1.0, shape=(observation_dim(config) + N_ACTIONS,), dtype=np.float32)
+    """The robot observation space of a config for a learner: the world's, then the mean action
+    and the admissible moves."""
+    return spaces.Box(0.0, 1.0, shape=(observation_dim(config) + LEARNER_EXTRA,), dtype=np.float32)

@@ -26,6 +26,7 @@ from matplotlib.lines import Line2D  # noqa: E402
 
 from suite.aggregate import residual_variance  # noqa: E402
 from suite.env import EnvConfig  # noqa: E402
+from suite.io import atomic_path  # noqa: E402
 from suite.labels import label_of  # noqa: E402
 from suite.schema import config_from_row  # noqa: E402
 from suite.style import DPI, PATH_COLORS  # noqa: E402
@@ -127,8 +128,9 @@ def save_residual_uncertainty(
     )
     fig.tight_layout(rect=(0, 0.1, 1, 1))
     written = figure_files(path)
-    for target in written:
-        fig.savefig(target, dpi=DPI)
+    for target in written:  # each file whole or not at all
+        with atomic_path(target, suffix=target.suffix) as tmp:
+            fig.savefig(tmp, dpi=DPI)
     plt.close(fig)
     return written
 

@@ -10,7 +10,9 @@ draws more or fewer numbers does not move the start cells of the next episode.
   ``starts="fixed"`` draws them once from ``start_seed`` (``fixed_start_rng``).
 - **A method's choices** (``method_rng``): the episode's seed and ``METHOD_STREAM``, apart from
   the start cells' stream.
-- **Training** (``seed_learner``): a learner's ``seed`` seeds torch and its own generator; an SB3
+- **Training** (``seed_learner``): a learner's ``seed`` seeds torch and its own generator;
+  MF-LSTM-DQN's training episode k starts from the cells of ``training_episode_seeds(seed)[k]``
+  (so the protocol study's baselines can play the same start sets in the same order); an SB3
   learner's worlds are seeded by SB3's ``VecEnv.seed`` (sub-env k gets ``seed + k``, so world w,
   whose first robot is sub-env ``w · n_robots``, gets ``seed + w · n_robots``).
 - **Cloning rounds** (``round_seed``): behaviour cloning's round r (0: the demonstrations,
@@ -28,6 +30,8 @@ import numpy as np
 
 #: the stream of a method's own choices, apart from the env's (which draws the start cells)
 METHOD_STREAM = 1
+#: the stream of a learner's training episodes' world seeds, apart from its own generator
+TRAINING_STREAM = 2
 
 
 def episode_seeds(seed: int, episodes: int) -> list[int]:
@@ -37,6 +41,15 @@ def episode_seeds(seed: int, episodes: int) -> list[int]:
     if not isinstance(episodes, numbers.Integral) or isinstance(episodes, bool) or episodes < 1:
         raise ValueError(f"episodes must be an integer ≥ 1, got {episodes!r}")
     state = np.random.SeedSequence(int(seed)).generate_state(int(episodes), dtype=np.uint32)
+    return [int(s) for s in state]
+
+
+def training_episode_seeds(seed: int, episodes: int) -> list[int]:
+    """The world seeds of a training run's first ``episodes`` episodes (episode k, from 0, is
+    reset with entry k); a longer list extends a shorter one."""
+    state = np.random.SeedSequence([int(seed), TRAINING_STREAM]).generate_state(
+        int(episodes), dtype=np.uint32
+    )
     return [int(s) for s in state]
 
 

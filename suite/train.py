@@ -70,6 +70,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise ValueError(
                 f"method must be a learning method, one of {learners}; got {args.method!r}"
             )
+        allowed = METHODS[args.method].obs_modes
+        if allowed is not None and config.obs_mode not in allowed:
+            raise ValueError(
+                f"method {args.method!r} trains on obs_mode in {list(allowed)}, got "
+                f"obs_mode={config.obs_mode!r}; add --obs-mode {allowed[0]}"
+            )
         if args.timesteps is not None and args.timesteps < 1:
             raise ValueError(f"timesteps must be an integer ≥ 1, got {args.timesteps}")
         if args.episodes is not None and args.episodes < 1:
@@ -88,8 +94,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise ValueError(
                 f"out: {args.out!r} already holds a run; give a new folder, or --overwrite"
             )
-    except ValueError as err:
-        parser.error(str(err))
+    except ValueError as err:  # one line naming what was wrong (no usage block); exit 2
+        print(f"{parser.prog}: error: {err}", file=sys.stderr)
+        raise SystemExit(2) from None
     from suite.threads import limit_threads
 
     limit_threads()
@@ -97,15 +104,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     timesteps = budget.to_robot_steps(config)
     cls = learner(args.method)
     start = time.perf_counter()
-    trained = cls.train(
-        config,
-        budget,
-        seed=args.seed,
-        out_dir=out,
-        progress_bar=not args.no_progress,
-        meanfield=meanfield,
-        n_worlds=args.worlds,
-    )
+    try:
+        trained = cls.train(
+            config,
+            budget,
+            seed=args.seed,
+            out_dir=out,
+            progress_bar=not args.no_progress,
+            meanfield=meanfield,
+            n_worlds=args.worlds,
+        )
+    except KeyboardInterrupt:  # exit 130: nothing half-written (the model is saved atomically)
+        print(f"\ninterrupted: no model saved in {out}", file=sys.stderr)
+        return 130
+    except OSError as err:  # exit 1: the environment (a full disk, a read-only folder)
+        where = f": {err.filename}" if err.filename else ""
+        print(f"error: {err.strerror or err}{where}", file=sys.stderr)
+        return 1
     seconds = time.perf_counter() - start
     done = int(trained.info.get("timesteps", timesteps))
     if done != timesteps:

@@ -1,5 +1,7 @@
 """The parameter-shared Stable-Baselines3 VecEnv: every robot of every world is one sub-env, its
-observation the world's observation of the robot followed by its mean action (``suite.meanfield``).
+observation the world's observation of the robot followed by its mean action and its admissible
+moves (``suite.meanfield``); ``action_masks()`` gives those moves as sb3-contrib's MaskablePPO
+reads them.
 """
 
 from __future__ import annotations
@@ -19,14 +21,15 @@ from stable_baselines3.common.vec_env.base_vec_env import (
 
 from suite.env import EnvConfig, world_batch
 from suite.env.config import require_int
-from suite.meanfield import N_ACTIONS, MeanFieldConfig, observation_space
+from suite.env.rules import move_targets
+from suite.meanfield import N_ACTIONS, MeanFieldConfig, learner_observations, observation_space
 
 
 class MeanFieldVecEnv(VecEnv):
     """n_worlds worlds × n_robots robots as one SB3 VecEnv sharing one policy.
 
     Sub-env ``w * n_robots + i`` is robot i of world w; its observation is the world's observation of
-    robot i followed by its mean action. The worlds are one ``WorldBatch`` stepped together: on a
+    robot i followed by its mean action and its admissible moves. The worlds are one ``WorldBatch`` stepped together: on a
     dense grid with an exact MI reward their GP states are updated in one batched step
     (``VectorisedWorlds``, as MF-LSTM-DQN's collection does), otherwise env by env. All robots of
     all worlds end together at the budget: a termination (``done``, ``TimeLimit.truncated =
@@ -86,15 +89,19 @@ class MeanFieldVecEnv(VecEnv):
         return [{"cell": (r, c), **extra} for r, c in cells]
 
     def _batch_obs(self) -> np.ndarray:
-        """(E·n, d + 8): each robot's observation followed by its mean action."""
+        """(E·n, d + 16): each robot's observation, its mean action and its admissible moves."""
         e, n = self.n_worlds, self.n_robots
+        positions = self.batch.positions
         if self._previous is None:
             meanact = np.zeros((e, n, N_ACTIONS), np.float32)
         else:
-            meanact = self.meanfield.of_actions(self._previous, self.batch.positions).astype(
-                np.float32
-            )
-        return np.concatenate([self._obs, meanact], axis=2).reshape(e * n, -1)
+            meanact = self.meanfield.of_actions(self._previous, positions)
+        return learner_observations(self.config, self._obs, meanact, positions).reshape(e * n, -1)
+
+    def action_masks(self) -> np.ndarray:
+        """(E·n, 8) bool: each sub-env's admissible moves now (the on-grid king moves), as
+        sb3-contrib's ``MaskablePPO`` reads them."""
+        return move_targets(self.config, self.batch.positions)[1].reshape(self.num_envs, -1)
 
     def step_async(self, actions: np.ndarray) -> None:
         actions = np.asarray(actions).reshape(-1)

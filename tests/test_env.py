@@ -38,11 +38,12 @@ def test_same_seed_same_episode_bit_for_bit(obs_mode):
                 va, vb = part_a[agent], part_b[agent]
                 if isinstance(va, np.ndarray):
                     assert va.tobytes() == vb.tobytes()
-                else:
-                    assert va == vb
+                else:  # an info: the cell and the action mask
+                    np.testing.assert_equal(va, vb)
     assert env_a.objective() == env_b.objective()
     c, _ = _rollout(config, seed=4)
-    assert c[0][1] != a[0][1]  # another seed, other start cells
+    cells = [[info["cell"] for info in trace[0][1].values()] for trace in (a, c)]
+    assert cells[0] != cells[1]  # another seed, other start cells
 
 
 def test_budget_from_percentage():

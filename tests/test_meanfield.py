@@ -6,6 +6,7 @@ from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
 from suite.env import EnvConfig, InfoSamplingEnv
+from suite.env.config import MOVES
 from suite.meanfield import MeanFieldConfig, mean_action
 from suite.vecenv import MeanFieldVecEnv
 
@@ -64,20 +65,20 @@ def test_a_zeroed_mean_field_never_shows_the_teammates_actions(tmp_path):
     rng = np.random.default_rng(2)
     for _ in range(CFG.budget):
         obs, *_ = venv.step(rng.integers(0, 8, size=6))
-        np.testing.assert_array_equal(obs[:, 3:], 0.0)
+        np.testing.assert_array_equal(obs[:, 3:11], 0.0)
     env = InfoSamplingEnv(CFG)
     obs, _ = env.reset(seed=0)
     observe = MeanFieldObservation(zeroed)
     observe.record([1, 2, 3])
-    np.testing.assert_array_equal(observe(env, obs)[:, 3:], 0.0)
+    np.testing.assert_array_equal(observe(env, obs)[:, 3:11], 0.0)
     observe = MeanFieldObservation(MeanFieldConfig())
     observe.record([1, 2, 3])
-    assert observe(env, obs)[:, 3:].sum() > 0  # the same step, not zeroed
+    assert observe(env, obs)[:, 3:11].sum() > 0  # the same step, not zeroed
     model = MFLSTMDQN(CFG, n_worlds=2, seed=0, meanfield=zeroed)
     from suite.env.batch import world_batch
 
     episode, _, _ = model._collect(world_batch(CFG, 2), 0.5)
-    np.testing.assert_array_equal(episode[..., 3:], 0.0)
+    np.testing.assert_array_equal(episode[..., 3:11], 0.0)
     assert MFLSTMDQN.load(model.save(tmp_path / "m")).meanfield == zeroed
     learner = METHODS["ppo"].train(CFG, 64, seed=0, meanfield=zeroed)
     assert learner.info["meanfield"]["zeroed"] is True
@@ -91,24 +92,31 @@ def test_mean_action_slice_after_every_step(meanfield):
     venv = MeanFieldVecEnv(CFG, n_worlds=2, meanfield=meanfield)
     venv.seed(3)
     obs = venv.reset()
-    assert obs.shape == (6, 3 + 8) and obs.dtype == np.float32
-    np.testing.assert_array_equal(obs[:, 3:], 0.0)
+    assert obs.shape == (6, 3 + 8 + 8) and obs.dtype == np.float32
+    np.testing.assert_array_equal(obs[:, 3:11], 0.0)
     rng = np.random.default_rng(0)
     for t in range(CFG.budget):
         actions = rng.integers(0, 8, size=6)
         obs, _, dones, infos = venv.step(actions)
+        # the admissible moves close every observation, as action_masks() gives them
+        np.testing.assert_array_equal(obs[:, 11:] > 0.5, venv.action_masks())
         for w, world in enumerate(venv.worlds):
             block = slice(3 * w, 3 * w + 3)
+            on_grid = [
+                [0 <= r + dr < CFG.height and 0 <= c + dc < CFG.width for dr, dc in MOVES]
+                for r, c in world.positions
+            ]
+            np.testing.assert_array_equal(obs[block, 11:], np.array(on_grid, dtype=np.float32))
             if t < CFG.budget - 1:
                 want = mean_action(
                     actions[block], world.positions, meanfield.include_self, meanfield.radius
                 )
-                np.testing.assert_allclose(obs[block, 3:], want, rtol=1e-6)
+                np.testing.assert_allclose(obs[block, 3:11], want, rtol=1e-6)
             else:  # the world was reset in this step: the terminal observation keeps the mean action
                 term = np.stack([infos[j]["terminal_observation"] for j in range(3 * w, 3 * w + 3)])
                 assert np.all(term[:, 2] == 0.0)  # no budget left
-                assert np.allclose(term[:, 3:].sum(axis=1), 1.0) or meanfield.radius is not None
-                np.testing.assert_array_equal(obs[block, 3:], 0.0)
+                assert np.allclose(term[:, 3:11].sum(axis=1), 1.0) or meanfield.radius is not None
+                np.testing.assert_array_equal(obs[block, 3:11], 0.0)
 
 
 def test_budget_end_is_a_termination_with_terminal_observation():
@@ -246,7 +254,7 @@ def test_vecmonitor_counts_whole_team_episodes():
 def test_vecnormalize_and_attribute_access():
     venv = VecNormalize(MeanFieldVecEnv(CFG, n_worlds=2))
     obs = venv.reset()
-    assert obs.shape == (6, 11)
+    assert obs.shape == (6, 19)
     venv.step(np.zeros(6, dtype=int))
     inner = venv.venv
     assert inner.get_attr("budget") == [CFG.budget] * 6

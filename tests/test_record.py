@@ -38,6 +38,25 @@ def _tool():
     return module
 
 
+def _pending(results):
+    """The results folder's remake declaration (``tools/record_table.py``'s ``PENDING``)."""
+    return _tool().pending(results)
+
+
+def _made_by_its_meta(results, name):
+    """Every stored cell of a study carries the fingerprint its meta.json names for its method:
+    the study was made by one code version."""
+    meta = json.loads((results / name / "meta.json").read_text())
+    prints = meta["code_fingerprints"]
+    for marker in (results / name / "cells").glob("*.json"):
+        record = json.loads(marker.read_text())
+        method = record["cell"].get("method")
+        assert record.get("code") == prints.get(method), (
+            f"{name}: cell {marker.name} was made by code {record.get('code')}, its meta.json "
+            f"names {prints.get(method)} for {method!r}"
+        )
+
+
 def _finished(results):
     return [n for n in record_studies() if (results / n / "claims.json").is_file()]
 
@@ -62,11 +81,14 @@ def _check_record(results, reports):
         assert meta["scale"] == "paper" and meta["seeds"] >= 5 and not meta["warnings"]
         assert meta["git_dirty"] is False and not meta["stale_cells_reused"]
         assert meta["cells"] == len(list((results / name / "cells").glob("*.json")))
-        today = study_fingerprints(expand(load_spec(name), quick=False))
-        assert meta["code_fingerprint"] == today["code_fingerprint"], (
-            f"{name}: its meta.json names code {meta['code_fingerprint']}, today's code gives "
-            f"its cells {today['code_fingerprint']}"
-        )
+        if _pending(results):  # a declared remake: the code that made the cells, one version
+            _made_by_its_meta(results, name)
+        else:
+            today = study_fingerprints(expand(load_spec(name), quick=False))
+            assert meta["code_fingerprint"] == today["code_fingerprint"], (
+                f"{name}: its meta.json names code {meta['code_fingerprint']}, today's code "
+                f"gives its cells {today['code_fingerprint']}"
+            )
         rows = pd.read_csv(results / name / "rows.csv.gz")
         assert len(rows) and rows["cell"].nunique() == meta["cells"]
         spec = load_spec(name)
@@ -91,17 +113,23 @@ def _check_cells(results):
     fingerprint of the code its rows depend on."""
     from suite.study.keys import cell_key
     from suite.study.spec import expand
-    from suite.study.store import CellStore
+    from suite.study.store import STALE, CellStore
 
+    declared = _pending(results)
     for name in record_studies():
         folder = results / name / "cells"
         if not folder.is_dir():
             continue
-        keys = {cell_key(c) for c in expand(load_spec(name), quick=False)}
         stored = {p.name.removesuffix(".json") for p in folder.glob("*.json")}
-        assert stored <= keys, f"{name}: cells of another sweep are stored"
+        if not declared:  # a declared remake: today's spec may sweep other cells (new options)
+            keys = {cell_key(c) for c in expand(load_spec(name), quick=False)}
+            assert stored <= keys, f"{name}: cells of another sweep are stored"
         assert not list(folder.glob("*.csv")), f"{name}: uncompressed cells"
         bad = {k: w for k, w in CellStore(folder, create=False).audit().items() if w is not None}
+        if declared and (results / name / "meta.json").is_file():
+            # a declared remake: cells made by the code their meta names are not today's
+            _made_by_its_meta(results, name)
+            bad = {k: w for k, w in bad.items() if not w.startswith(STALE)}
         assert not bad, f"{name}: {len(bad)} stored cells do not verify: {bad}"
 
 
@@ -120,6 +148,21 @@ def test_every_committed_cell_verifies_against_todays_code_and_belongs_to_its_st
     _check_cells(results)
 
 
+@pytest.mark.parametrize("results", [p.values[0] for p in RECORDS], ids=["record", "remake"])
+def test_a_declared_remake_is_one_that_is_due(results):
+    """``remake_pending.json`` is there exactly while some stored cell is not today's: a
+    declaration with nothing stale, or stale cells with none, fails."""
+    if not results.is_dir():
+        pytest.skip(f"no {results.relative_to(ROOT)}")
+    stale = sum(w is not None for cells in _tool().audit(results).values() for w in cells.values())
+    declared = _pending(results)
+    if declared:
+        assert stale, "remake_pending.json declares a remake, but every cell is today's"
+        assert {"why", "until", "by"} <= set(declared)
+    else:
+        assert not stale, f"{stale} stored cells are not today's and no remake is declared"
+
+
 def _copy_cells(tmp_path, count):
     """The first ``count`` cells of the committed record's first stored study, copied to a
     results folder of their own; their names."""
@@ -134,6 +177,9 @@ def _copy_cells(tmp_path, count):
         pytest.skip("no study of the committed record stores enough cells")
     cells = tmp_path / "results" / name / "cells"
     cells.mkdir(parents=True)
+    if _pending(RESULTS):  # the record awaits its remake: its checks, on the copies
+        shutil.copy(RESULTS / "remake_pending.json", tmp_path / "results" / "remake_pending.json")
+        shutil.copy(RESULTS / name / "meta.json", tmp_path / "results" / name / "meta.json")
     for marker in markers:
         shutil.copy(marker, cells / marker.name)
         rows = marker.with_name(marker.name.removesuffix(".json") + ".csv.gz")
@@ -150,7 +196,9 @@ def test_the_record_checks_fail_on_stale_foreign_or_damaged_cells(tmp_path):
     second = cells / markers[1].name
     record = json.loads(second.read_text())
     second.write_text(json.dumps({**record, "code": "0123456789abcdef"}))
-    with pytest.raises(AssertionError, match="do not verify.*made by other code"):
+    made_by = "was made by code 0123456789abcdef, its meta.json names"
+    stale = made_by if _pending(results) else "do not verify.*made by other code"
+    with pytest.raises(AssertionError, match=stale):
         _check_cells(results)
     second.write_text(json.dumps(record))
     _check_cells(results)
@@ -164,7 +212,8 @@ def test_the_record_checks_fail_on_stale_foreign_or_damaged_cells(tmp_path):
     # a cell no sweep of the study holds
     foreign = cells / "ffffffffffffffff.json"
     foreign.write_text(markers[0].read_text())
-    with pytest.raises(AssertionError, match="cells of another sweep"):
+    alien = "do not verify.*ffffffffffffffff" if _pending(results) else "cells of another sweep"
+    with pytest.raises(AssertionError, match=alien):
         _check_cells(results)
 
 
@@ -177,9 +226,18 @@ def test_a_meta_naming_other_code_fails_the_record_check(tmp_path):
     reports.mkdir()
     for suffix in (".ipynb", ".html"):
         shutil.copy(REPORTS / f"{name}{suffix}", reports / f"{name}{suffix}")
+    if _pending(RESULTS):
+        shutil.copy(RESULTS / "remake_pending.json", results / "remake_pending.json")
     assert _check_record(results, reports)
     meta = results / name / "meta.json"
-    meta.write_text(json.dumps({**json.loads(meta.read_text()), "code_fingerprint": "x" * 16}))
+    data = json.loads(meta.read_text())
+    if _pending(results):  # checked against the code that made the cells: its meta's prints
+        prints = {m: "x" * 16 for m in data["code_fingerprints"]}
+        meta.write_text(json.dumps({**data, "code_fingerprints": prints}))
+        with pytest.raises(AssertionError, match="its meta.json names xxxxxxxxxxxxxxxx"):
+            _check_record(results, reports)
+        return
+    meta.write_text(json.dumps({**data, "code_fingerprint": "x" * 16}))
     with pytest.raises(AssertionError, match="today's code gives its cells"):
         _check_record(results, reports)
 

@@ -120,7 +120,10 @@ def test_the_study_is_deterministic(first):
         key, rows, _ = run_cell(cell)
         again = pd.read_csv(io.StringIO(rows.to_csv(index=False)), dtype={"cell": str})
         stored = first[first["cell"] == key].reset_index(drop=True)
-        cols = [c for c in stored.columns if c not in WALL]
+        # a column of another method's rows (MF-LSTM-DQN's ``networks``) is empty here
+        cols = [
+            c for c in stored.columns if c not in WALL and (c in again or stored[c].notna().any())
+        ]
         assert len(stored), cell["method"]
         # exact values; dtypes apart (in the study's whole file a learner's train_episodes is a
         # float column, since the heuristics' rows leave it empty)

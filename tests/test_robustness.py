@@ -574,7 +574,7 @@ def test_models_are_refused_in_worlds_they_do_not_fit(ppo_global, tmp_path, caps
     assert "was trained by 'ppo', not 'dqn'" in err
     bare = tmp_path / "bare"
     bare.mkdir()
-    shutil.copy(model, bare / "model.zip")  # no config.json beside it
+    shutil.copy(model, bare / "model.zip")  # no config.json beside it: the zip says what it is
     err = _cli(
         evaluate_main,
         [
@@ -594,7 +594,7 @@ def test_models_are_refused_in_worlds_they_do_not_fit(ppo_global, tmp_path, caps
         ],
         capsys,
     )
-    assert "is not a dqn model" in err
+    assert "was trained by 'ppo', not 'dqn'" in err
     junk = tmp_path / "junk.zip"
     junk.write_text("not a zip")
     for method in ("ppo", "mf_lstm_dqn"):

@@ -407,9 +407,8 @@ def test_a_hyperparameter_change_reruns_that_learners_cells_only(tmp_path):
     rows = pd.read_csv(out / "rows.csv.gz")
     assert set(rows.loc[rows["method"] == "mf_lstm_dqn", "obs_mode"]) == {"paper", "local"}
     claims = json.loads((out / "claims.json").read_text())
-    assert claims and {"claim", "statistic", "value", "threshold", "verdict", "detail"} == set(
-        claims[0]
-    )
+    keys = {"claim", "statistic", "value", "threshold", "verdict", "detail", "protocol"}
+    assert claims and keys == set(claims[0])
     (folder / "learn.toml").write_text(LEARNING.replace("batch_size = 4", "batch_size = 8"))
     out = run_study("learn", spec=load_spec("learn", folder), **kwargs)
     assert json.loads((out / "meta.json").read_text())["cells_run_now"] == 4  # the learner's
@@ -635,6 +634,7 @@ def test_all_runs_the_record_in_figure_order_and_leaves_side_studies_out(tmp_pat
         "scaling",
         "convergence",
         "comparison",
+        "protocol",  # Fig. 5 under the paper's protocol
         "distribution",
         "ablation",  # no paper figure: after those that have one, by name
         "beyond",
@@ -664,6 +664,11 @@ def test_transfer_from_evaluates_a_learner_at_every_other_team_size(tmp_path):
     )
     folder = tmp_path / "studies"
     folder.mkdir()
+    # one network per robot acts for its own team only: refused before any work
+    (folder / "move.toml").write_text(body)
+    with pytest.raises(ValueError, match="transfer_from.*one network per robot.*shared = true"):
+        load_spec("move", folder)
+    body += "shared = true\n"  # one network for every robot: it acts for any team size
     (folder / "move.toml").write_text(body)
     spec = load_spec("move", folder)
     cells = expand(spec, quick=True)

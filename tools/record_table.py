@@ -26,6 +26,17 @@ ROOT = Path(__file__).resolve().parents[1]
 RECORD = ROOT / "docs" / "RECORD.md"
 README = ROOT / "README.md"
 HEADLINE_START, HEADLINE_END = "<!-- headline:start -->", "<!-- headline:end -->"
+#: a results folder's declaration that its record awaits a remake by newer code: ``why`` (what
+#: changed since the record was made), ``until`` (the last commit of the code that made it), ``by`` (the
+#: issue that remakes it); tests/test_record.py then checks every cell against the code that made
+#: it instead of today's, and the pages say so
+PENDING = "remake_pending.json"
+
+
+def pending(results: Path) -> dict | None:
+    """The results folder's remake declaration (``PENDING``), or None."""
+    path = results / PENDING
+    return json.loads(path.read_text()) if path.is_file() else None
 
 
 def _duration(seconds: float) -> str:
@@ -81,6 +92,16 @@ def provenance(results: Path) -> str:
             "(`suite.study.fingerprint`), is the one today's code gives it."
         )
     shown = ", ".join(f"{n} {k:,}" for n, k in bad.items())
+    declared = pending(results)
+    if declared:
+        return line + (
+            f"**A remake is pending.** {sum(bad.values()):,} of {cells:,} stored cells ({shown}) "
+            f"were made by the code up to `{declared['until']}`, before {declared['why']}: "
+            "each verifies against the fingerprint of the code that made it (its study's "
+            "`meta.json`), not against this checkout's, and its verdicts are the last record's. "
+            f"{declared['by']} remakes the record; `python -m suite.study all --workers 2` reruns "
+            "those cells."
+        )
     return line + (
         f"**{sum(bad.values()):,} of {cells:,} stored cells do not verify against this "
         f"checkout's code** ({shown}): the record does not show what the code does now; "
@@ -111,19 +132,13 @@ def _value(claim: dict) -> str:
     return f"{_num(claim['value'])}{interval}"
 
 
-def protocol(spec: StudySpec) -> str:
-    """Under which protocol a study's verdicts were reached: its start cells, how its learners
-    act when judged, and how many seeds and evaluation episodes."""
-    starts = spec.world.get("starts", "random")
-    where = "fixed starts (one world)" if starts == "fixed" else f"{starts} starts"
-    scale = spec.scale(False)
-    judged = ""
-    if spec.kind == "evaluate" and any(_learns(m) for m in scale.methods):
-        judged = "learners act greedily with their trained policy (no best-of-N)"
-    count = f"{scale.seeds} seeds"
-    if spec.kind == "evaluate":
-        count += f" × {scale.episodes} episode{'s' if scale.episodes != 1 else ''}"
-    return "; ".join(p for p in (where, judged, count) if p)
+def protocol(spec: StudySpec, claims: list[dict] | None = None) -> str:
+    """Under which protocol a study's verdicts were reached: what its ``claims.json`` records,
+    or, for a record made before claims recorded it, ``StudySpec.protocol`` without the budget
+    (which today's spec may have changed)."""
+    if claims and "protocol" in claims[0]:
+        return str(claims[0]["protocol"])
+    return spec.protocol(budget=claims is None)
 
 
 def _learns(method: str) -> bool:
@@ -230,6 +245,14 @@ def headline(results: Path) -> str:
         "| study | protocol | claim | the suite finds | verdict |",
         "|---|---|---|---|---|",
     ]
+    declared = pending(results)
+    if declared:
+        lines[:0] = [
+            f"> **Made by the code before {declared['why']}.** These verdicts are the last "
+            f"record's; {declared['by']} remakes it. A claim the new code adds shows as *(in the "
+            "remake)*.",
+            "",
+        ]
     for name in record_studies():
         spec = load_spec(name)
         path = results / name / "claims.json"
@@ -237,14 +260,21 @@ def headline(results: Path) -> str:
         if not path.is_file():
             lines.append(f"| {first} | {protocol(spec)} | *(not finished)* | | |")
             continue
-        by_text = {c["claim"]: c for c in json.loads(path.read_text())}
+        found = json.loads(path.read_text())
+        by_text = {c["claim"]: c for c in found}
         for i, text in enumerate(spec.headline):
             claim = by_text.get(text)
+            if claim is None and declared:
+                lines.append(
+                    f"| {first if i == 0 else ''} | {protocol(spec, found) if i == 0 else ''} | "
+                    f"{text} | *(in the remake)* | |"
+                )
+                continue
             if claim is None:
                 raise SystemExit(f"{name}: headline claim {text!r} is not in {path}")
             mark = VERDICT_MARK.get(claim["verdict"], claim["verdict"])
             lines.append(
-                f"| {first if i == 0 else ''} | {protocol(spec) if i == 0 else ''} | "
+                f"| {first if i == 0 else ''} | {protocol(spec, found) if i == 0 else ''} | "
                 f"{claim['claim']} | {_value(claim)} | {mark} |"
             )
     return "\n".join(lines)

@@ -32,7 +32,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from suite.io import write_text_atomic
+from suite.io import json_text, write_json_atomic, write_text_atomic
 from suite.provenance import git_state, now
 from suite.study.cells import run_cell
 from suite.study.fingerprint import SCHEME, cell_fingerprint, study_fingerprints
@@ -147,7 +147,7 @@ def apply(results: Path, verified: dict[str, list[str]]) -> int:
                 )
                 meta.update(prints)
                 meta["rekeyed"] = history
-                write_text_atomic(meta_path, json.dumps(meta, indent=2, default=str))
+                write_json_atomic(meta_path, meta, default=str)
     return changed
 
 
@@ -165,7 +165,7 @@ def rebuild(results: Path, reports: Path, names: list[str]) -> None:
         before = (folder / "claims.json").read_text()
         rows = pd.read_csv(folder / "rows.csv.gz", dtype=TEXT)
         claims = write_outputs(load_spec(name), rows, folder, reports, quick=False)
-        if json.dumps(claims, indent=2) != before:
+        if json_text(claims) != before:
             (folder / "claims.json").write_text(before)
             raise SystemExit(f"{name}: today's claim check gives other claims than committed")
         print(f"{name}: claims the same, figures and report remade", flush=True)

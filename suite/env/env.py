@@ -2,7 +2,8 @@
 
 The world of docs/DESIGN.md §1–3. Within a timestep robots move in index order and each reward is
 computed after the robots before it have moved; a visited cell (by anyone) earns 0; a move off the
-grid leaves the robot in place, earns 0 and still spends budget; the episode ends when the budget
+grid (sent by hand: every method of the suite chooses among the admissible moves each info's
+``action_mask`` gives) leaves the robot in place, earns 0 and still spends budget; the episode ends when the budget
 is spent, a termination (the budget left is in every observation, so the last state is terminal).
 """
 
@@ -255,8 +256,13 @@ class InfoSamplingEnv(ParallelEnv):
         return values, ok
 
     def _infos(self) -> dict[str, dict]:
+        """Each live robot's cell and ``action_mask`` (PettingZoo's convention: int8, 1 for each
+        admissible move, the on-grid king moves of the paper's A(v))."""
         return {
-            a: {"cell": (int(self.positions[i, 0]), int(self.positions[i, 1]))}
+            a: {
+                "cell": (int(self.positions[i, 0]), int(self.positions[i, 1])),
+                "action_mask": self.on_grid(i).astype(np.int8),
+            }
             for i, a in enumerate(self.agents)
         }
 

@@ -87,6 +87,18 @@ class Learner(Method):
     info: dict[str, Any]
 
     @classmethod
+    def moves_to_other_teams(cls, hyperparameters: dict[str, Any]) -> str | None:
+        """None if a model trained with these (resolved) hyperparameters can act for another
+        team size (``moved_to``), else why not."""
+        return None
+
+    @classmethod
+    def row_columns(cls, hyperparameters: dict[str, Any]) -> dict[str, Any]:
+        """Columns every evaluation row of a run with these (resolved) hyperparameters carries,
+        naming a form of the learner that labels must tell apart (none here)."""
+        return {}
+
+    @classmethod
     @abstractmethod
     def train(
         cls,

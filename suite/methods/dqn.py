@@ -1,11 +1,11 @@
-"""DQN (Stable-Baselines3), parameter-shared over the mean-field VecEnv."""
+"""DQN (Stable-Baselines3), parameter-shared over the mean-field VecEnv, acting and bootstrapping
+among admissible moves (``suite.methods.masking``)."""
 
 from __future__ import annotations
 
-from stable_baselines3 import DQN
-
 from suite.looks import Family
 from suite.methods.base import register
+from suite.methods.masking import MaskedDQN, MaskedDQNPolicy
 from suite.methods.sb3_common import SB3Learner
 
 
@@ -15,7 +15,8 @@ class DQNLearner(SB3Learner):
     display = "DQN"
     style = Family("#00745A", "#4CC3A2", "^")  # bluish green, dark and light
     summary = "DQN (SB3), one Q-network shared by all robots, mean action in the observation"
-    algorithm = DQN
+    algorithm = MaskedDQN
+    policy = MaskedDQNPolicy
     hyperparameters = {
         "learning_rate": 1e-3,
         "buffer_size": 50_000,

@@ -1,6 +1,7 @@
 """PPO (Stable-Baselines3), parameter-shared over the mean-field VecEnv; PPO warm-started by
 imitation of the rollout planner (``ppo_imitation``); and PPO whose policy starts as greedy on the
-moves' one-step gains and learns corrections to it (``ppo_residual``)."""
+moves' one-step gains and learns corrections to it (``ppo_residual``). Each samples among
+admissible moves only (``suite.methods.masking``)."""
 
 from __future__ import annotations
 
@@ -19,6 +20,7 @@ from suite.env.rules import observation_dim
 from suite.looks import Family
 from suite.methods.base import register
 from suite.methods.imitation import Imitation, warm_start
+from suite.methods.masking import AdmissibleActorCritic, MaskedActorCriticPolicy
 from suite.methods.sb3_common import SB3Learner
 from suite.vecenv import MeanFieldVecEnv
 
@@ -30,6 +32,7 @@ class PPOLearner(SB3Learner):
     style = Family("#D55E00", "#E69F00", "s")  # vermillion, orange
     summary = "PPO (SB3), one MLP policy shared by all robots, mean action in the observation"
     algorithm = PPO
+    policy = MaskedActorCriticPolicy
     hyperparameters = {
         "learning_rate": 1e-3,
         "n_steps": 128,  # per sub-env; a rollout is n_steps × n_worlds × n_robots robot-steps
@@ -106,7 +109,7 @@ class GainsLatent(nn.Module):
         return self.mlp.forward_critic(features)
 
 
-class GreedyResidualPolicy(ActorCriticPolicy):
+class GreedyResidualPolicy(AdmissibleActorCritic, ActorCriticPolicy):  # type: ignore[misc]
     """An actor-critic policy whose logits are ``gain_scale`` × each move's one-step gain plus a
     correction from the MLP (the head's weights on the gains start at ``gain_scale`` · I, on the
     MLP's latent at SB3's small orthogonal init, and all of them train).
@@ -156,7 +159,7 @@ class PPOResidual(PPOLearner):
         "PPO whose logits start as a scale times the moves' one-step gains (team_gains: "
         "deterministic SSPG) and learn corrections; obs_mode team_gains or gains"
     )
-    policy = GreedyResidualPolicy
+    policy = GreedyResidualPolicy  # type: ignore[assignment]
     obs_modes = ("team_gains", "gains")
     hyperparameters = {**PPOLearner.hyperparameters, "gain_scale": 100.0}
     own_options = ("gain_scale",)
@@ -174,7 +177,8 @@ class PPOResidual(PPOLearner):
         params = copy.deepcopy(params)
         params["policy_kwargs"] = {
             **params.get("policy_kwargs", {}),
-            # the gains are the last 8 columns of the world's observation (the mean action follows)
+            # the gains are the last 8 columns of the world's observation (the mean action and
+            # the admissible moves follow)
             "gain_start": observation_dim(config) - len(MOVES),
             "gain_scale": float(params.pop("gain_scale")),
         }

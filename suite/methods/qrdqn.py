@@ -1,11 +1,11 @@
-"""QR-DQN (sb3-contrib), parameter-shared over the mean-field VecEnv."""
+"""QR-DQN (sb3-contrib), parameter-shared over the mean-field VecEnv, acting and bootstrapping
+among admissible moves (``suite.methods.masking``)."""
 
 from __future__ import annotations
 
-from sb3_contrib import QRDQN
-
 from suite.looks import Family
 from suite.methods.base import register
+from suite.methods.masking import MaskedQRDQN, MaskedQRDQNPolicy
 from suite.methods.sb3_common import SB3Learner
 
 
@@ -15,7 +15,8 @@ class QRDQNLearner(SB3Learner):
     display = "QR-DQN"
     style = Family("#A8447F", "#E3A6C8", "v")  # reddish purple, dark and light
     summary = "QR-DQN (sb3-contrib), one quantile network shared by all robots, mean action in the observation"
-    algorithm = QRDQN
+    algorithm = MaskedQRDQN
+    policy = MaskedQRDQNPolicy
     hyperparameters = {
         "learning_rate": 1e-3,
         "buffer_size": 50_000,

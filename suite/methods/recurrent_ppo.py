@@ -18,11 +18,13 @@ from torch import nn
 
 from suite.looks import Family
 from suite.methods.base import register
+from suite.methods.masking import AdmissibleActorCritic
 from suite.methods.sb3_common import SB3Learner
 
 
-class SequenceLstmPolicy(RecurrentActorCriticPolicy):
-    """``MlpLstmPolicy`` whose LSTM runs each training sequence in one call (see the module)."""
+class SequenceLstmPolicy(AdmissibleActorCritic, RecurrentActorCriticPolicy):  # type: ignore[misc]
+    """``MlpLstmPolicy`` whose LSTM runs each training sequence in one call (see the module),
+    sampling among admissible moves only (``suite.methods.masking``)."""
 
     @staticmethod
     def _process_sequence(

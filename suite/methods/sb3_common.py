@@ -21,6 +21,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.save_util import load_from_zip_file
 from stable_baselines3.common.vec_env import VecMonitor
 
 from suite.env import EnvConfig, InfoSamplingEnv
@@ -294,6 +295,9 @@ class SB3Learner(Learner):
         """Write ``out_dir/model.zip`` and ``out_dir/config.json``; returns the model path."""
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
+        # the run's record inside the zip too (SB3 keeps a model's attributes in its data), so
+        # that a model.zip copied alone is still self-describing
+        self.model.suite_info = self.info
         with atomic_path(out / MODEL_FILE, suffix=".zip") as tmp:
             self.model.save(tmp)
         write_json_atomic(out / CONFIG_FILE, self.info)
@@ -303,23 +307,41 @@ class SB3Learner(Learner):
     def load(
         cls, path: str | os.PathLike, config: EnvConfig, solution: str = "policy"
     ) -> SB3Learner:
-        """Load ``model.zip`` (with the ``config.json`` beside it) to act in ``config``'s world."""
+        """Load ``model.zip`` to act in ``config``'s world. The run's record (method, world,
+        mean-field options, hyperparameters) is read from inside the zip, so a model copied alone
+        acts as it did; a model saved without it needs the ``config.json`` beside it."""
         if solution != "policy":
             raise ValueError(f"solution: method {cls.name!r} stores no solution to replay")
         path = Path(path)
+        if path.is_dir():
+            raise ValueError(
+                f"model: {str(path)!r} is a folder; give the model file in it "
+                f"({str(path / MODEL_FILE)!r})"
+            )
         if not path.is_file():
             raise ValueError(f"model: no such file {str(path)!r}")
-        info: dict[str, Any] = {}
+        try:  # the run's record: inside the zip (self-describing), else the config.json beside it
+            data, _, _ = load_from_zip_file(str(path), device="cpu", load_data=True)
+        except Exception as err:  # SB3 raises many kinds for a file that is not its model
+            raise ValueError(
+                f"model: {str(path)!r} is not a {cls.name} model ({type(err).__name__}: {err})"
+            ) from None
+        info = (data or {}).get("suite_info")
         meta = path.with_name(CONFIG_FILE)
-        if meta.is_file():
-            info = json.loads(meta.read_text())
-            if info.get("method", cls.name) != cls.name:
+        if not isinstance(info, dict):
+            if not meta.is_file():
                 raise ValueError(
-                    f"model: {str(path)!r} was trained by {info['method']!r}, not {cls.name!r}"
+                    f"model: {str(path)!r} carries no record of its training (a model saved "
+                    f"before models described themselves) and has no {CONFIG_FILE} beside it: "
+                    "its mean-field options and world are unknown; put its config.json beside it"
                 )
+            info = json.loads(meta.read_text())
+        if info.get("method", cls.name) != cls.name:
+            raise ValueError(
+                f"model: {str(path)!r} was trained by {info['method']!r}, not {cls.name!r}"
+            )
         check_world(info.get("world"), config, path)
-        mf = info.get("meanfield", {})
-        meanfield = MeanFieldConfig.from_dict(mf)
+        meanfield = MeanFieldConfig.from_dict(info.get("meanfield", {}))
         try:
             model = cls.algorithm.load(str(path), device="cpu")
         except Exception as err:  # SB3 raises many kinds for a file that is not its model

@@ -4,7 +4,9 @@ Robot by robot in index order, each robot takes the on-grid move with the larges
 given the shared state, which includes the moves of the robots before it in this timestep; ties
 (within ``tie_tol``) are broken at random with the episode's generator, as the paper's baseline
 does, or with ``tie_break="first"`` by the lowest action index: that deterministic SSPG is the base
-policy of ``rollout``.
+policy of ``rollout``. With ``epsilon`` > 0 each robot takes a uniformly random admissible move
+instead, with that probability (the episode's generator): SSPG explored as a learner explores, for
+the protocol study's best-of-N selection.
 """
 
 from __future__ import annotations
@@ -23,6 +25,8 @@ class SharedStatePredictiveGreedy(Method):
     """:param tie_tol: gains within this of the best (absolute, in nats) count as ties.
     :param tie_break: ``"random"`` (the episode's generator) or ``"first"`` (the lowest action
         index: deterministic).
+    :param epsilon: the probability that a robot's move is a uniformly random admissible one
+        (0: SSPG itself).
     """
 
     name = "sspg"
@@ -31,15 +35,26 @@ class SharedStatePredictiveGreedy(Method):
     summary = "shared-state predictive greedy: best immediate reward, robots in index order"
 
     def __init__(
-        self, config: EnvConfig, tie_tol: float = 1e-12, tie_break: str = "random"
+        self,
+        config: EnvConfig,
+        tie_tol: float = 1e-12,
+        tie_break: str = "random",
+        epsilon: float = 0.0,
     ) -> None:
         super().__init__(config)
         if not tie_tol >= 0:
             raise ValueError(f"tie_tol must be a number ≥ 0, got {tie_tol!r}")
         if tie_break not in TIE_BREAKS:
             raise ValueError(f"tie_break must be one of {TIE_BREAKS}, got {tie_break!r}")
+        if (
+            isinstance(epsilon, bool)
+            or not isinstance(epsilon, (int, float))
+            or not 0 <= epsilon <= 1
+        ):
+            raise ValueError(f"epsilon must be a number in [0, 1], got {epsilon!r}")
         self.tie_tol = float(tie_tol)
         self.tie_break = tie_break
+        self.epsilon = float(epsilon)
 
     def act(self, env: InfoSamplingEnv, observations: dict[str, np.ndarray]) -> dict[str, int]:
         actions = {}
@@ -51,6 +66,8 @@ class SharedStatePredictiveGreedy(Method):
                 ties = np.flatnonzero(on_grid & (gains >= best - self.tie_tol))
                 first = len(ties) == 1 or self.tie_break == "first"
                 action = int(ties[0] if first else self.rng.choice(ties))
+                if self.epsilon and self.rng.random() < self.epsilon:
+                    action = int(self.rng.choice(np.flatnonzero(on_grid)))
                 plan.place(i, action)
                 actions[agent] = action
         return actions

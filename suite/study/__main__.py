@@ -115,8 +115,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         for folder in (args.results, args.reports):
             if Path(folder).exists() and not Path(folder).is_dir():
                 raise ValueError(f"{folder!r} exists and is not a directory")
-    except ValueError as err:
-        parser.error(str(err))
+    except ValueError as err:  # one line naming what was wrong (no usage block); exit 2
+        print(f"{parser.prog}: error: {err}", file=sys.stderr)
+        raise SystemExit(2) from None
     if args.dry_run:
         from suite.study.dryrun import dry_run
 
@@ -148,7 +149,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         except CellFailed as err:
             print(f"error: {err}", file=sys.stderr)
             return 1
-        print(f"{spec.name}: {out}")
+        except KeyboardInterrupt:  # exit 130: what is kept, and that a rerun resumes
+            stored = _stored(Path(args.results), spec.name, args.quick)
+            print(
+                f"\ninterrupted: {spec.name}: {stored} finished cell{'s' if stored != 1 else ''} "
+                f"stored in {Path(args.results) / spec.name}; a rerun resumes from them",
+                file=sys.stderr,
+            )
+            return 130
+        except OSError as err:  # exit 1: the environment (a full disk, a read-only folder)
+            where = f": {err.filename}" if err.filename else ""
+            print(f"error: {spec.name}: {err.strerror or err}{where}", file=sys.stderr)
+            return 1
+        except ImportError as err:  # exit 1: an optional dependency is missing
+            print(f"error: {spec.name}: {err}", file=sys.stderr)
+            return 1
+        report = Path(args.reports) / ("quick" if args.quick else "") / f"{spec.name}.html"
+        print(f"{spec.name}: {out}" + ("" if args.no_report else f" (report: {report})"))
         if args.update_baseline:
             import pandas as pd
 
@@ -157,6 +174,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             for line in update_baseline(pd.read_csv(out / "rows.csv.gz")):
                 print(f"baseline: {line}")
     return 0
+
+
+def _stored(results: Path, name: str, quick: bool) -> int:
+    """How many finished cells a study's cell store holds."""
+    folder = results / name / ("quick" if quick else "") / "cells"
+    return len(list(folder.glob("*.json"))) if folder.is_dir() else 0
 
 
 if __name__ == "__main__":

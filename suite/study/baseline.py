@@ -25,7 +25,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats as sps
 
-from suite.io import write_text_atomic
+from suite.io import write_json_atomic
 from suite.methods import METHODS
 from suite.schema import WORLD_FIELDS
 
@@ -128,5 +128,5 @@ def update_baseline(rows: pd.DataFrame, path: Path = BASELINE) -> list[str]:
     """Write the baseline of ``rows`` to ``path``; returns the diff against the old one."""
     new = baseline_from_rows(rows)
     old = json.loads(path.read_text()) if path.is_file() else None
-    write_text_atomic(path, json.dumps(new, indent=2))
+    write_json_atomic(path, new)
     return diff(old, new)

@@ -10,13 +10,14 @@ from typing import Any
 import pandas as pd
 
 from suite.bounds import upper_bound
-from suite.env import EnvConfig
+from suite.env import EnvConfig, InfoSamplingEnv
 from suite.env.env import prior_of
-from suite.episodes import evaluate
+from suite.episodes import evaluate, run_episode
 from suite.meanfield import MeanFieldConfig
-from suite.methods import METHODS, Budget, learner
+from suite.methods import METHODS, Budget, learner, make
 from suite.methods.callbacks import EpisodeLog
 from suite.schema import config_columns
+from suite.seeding import training_episode_seeds
 from suite.study.keys import cell_key
 
 
@@ -35,8 +36,10 @@ def run_cell(cell: dict[str, Any]) -> tuple[str, pd.DataFrame, float]:
         rows = _convergence_cell(cell, config)
     elif kind == "scaling":
         rows = _scaling_cell(cell, config)
+    elif kind == "protocol":
+        rows = _protocol_cell(cell, config)
     else:
-        raise ValueError(f"kind must be evaluate, convergence or scaling, got {kind!r}")
+        raise ValueError(f"kind must be evaluate, convergence, scaling or protocol, got {kind!r}")
     rows.insert(0, "cell", key)
     rows.insert(0, "study", cell["study"])
     return key, rows, time.perf_counter() - start
@@ -69,6 +72,7 @@ def _evaluate_cell(cell: dict[str, Any], config: EnvConfig) -> pd.DataFrame:
             "train_episodes": point if budget.unit == "episodes" else None,
             "train_timesteps": budget.to_robot_steps(config, point),
             "train_seconds": seconds,
+            **cls.row_columns(cell.get("hyperparameters") or {}),
             **({"variant": cell["variant"]} if "variant" in cell else {}),
         }
 
@@ -109,7 +113,8 @@ def _with_bounds(rows: pd.DataFrame, config: EnvConfig) -> pd.DataFrame:
     values are set mostly by the nugget."""
     values: list[float] = []
     world = bound_world(config)
-    for _, team in rows.groupby(["train_episodes", "episode"], sort=False, dropna=False):
+    stage = ["train_episodes", "train_timesteps", "episode"]
+    for _, team in rows.groupby(stage, sort=False, dropna=False):
         starts = tuple((int(r), int(c)) for r, c in (json.loads(p)[0] for p in team["path"]))
         values += [_bound(world, starts)] * len(team)
     rows["upper_bound"] = values
@@ -167,3 +172,61 @@ def _scaling_cell(cell: dict[str, Any], config: EnvConfig) -> pd.DataFrame:
             }
         ]
     )
+
+
+def exploration_schedule(hyperparameters: dict[str, Any], episodes: int) -> list[float]:
+    """ε of each of a run's ``episodes`` training episodes under an ε-greedy learner's linear
+    schedule (``exploration_initial_eps`` to ``exploration_final_eps`` over
+    ``exploration_fraction`` of the run), the episode's place in the run taken as its progress."""
+    start = float(hyperparameters["exploration_initial_eps"])
+    end = float(hyperparameters["exploration_final_eps"])
+    fraction = float(hyperparameters["exploration_fraction"])
+    out = []
+    for k in range(int(episodes)):
+        progress = min(1.0, (k / episodes) / fraction) if fraction > 0 else 1.0
+        out.append(start + progress * (end - start))
+    return out
+
+
+def _protocol_cell(cell: dict[str, Any], config: EnvConfig) -> pd.DataFrame:
+    """The paper's protocol, one method: ``phase = "training"`` rows, one per training episode
+    (the learner's own, or a baseline's on the learner's start sets in the same order, SSPG
+    exploring with the learner's ε), whose best is the method's final solution; then
+    ``phase = "evaluation"`` rows, one per evaluation episode (the learner's greedy policy, SSPG,
+    RW) on the study's evaluation episodes."""
+    method, seed, n = cell["method"], int(cell["seed"]), int(cell["train_episodes"])
+    hyper = cell.get("hyperparameters") or {}
+    if METHODS[method].learns:
+        log = EpisodeLog()
+        acting: Any = learner(method).train(
+            config, Budget(episodes=n), seed=seed, hyperparameters=hyper, callback=log
+        )
+        training = [(r["episode"] - 1, r["team_return"], r["epsilon"]) for r in log.episodes]
+    else:
+        env = InfoSamplingEnv(config)
+        epsilons = exploration_schedule(hyper, n) if method == "sspg" else [None] * n
+        training = []
+        for k, (world_seed, eps) in enumerate(zip(training_episode_seeds(seed, n), epsilons)):
+            explorer = make(method, config, **({"epsilon": eps} if eps is not None else {}))
+            result = run_episode(env, explorer, world_seed)
+            training.append((k, result["team_return"], eps))
+        acting = method
+    columns = config_columns(config)
+    common = {"method": method, "seed": seed, "start_rule": cell["start_rule"], **columns}
+    rows = [
+        {**common, "phase": "training", "episode": k, "team_return": value, "epsilon": eps}
+        for k, value, eps in training
+    ]
+    found = evaluate(config, acting, int(cell["episodes"]), seed)
+    for episode, team in found.groupby("episode", sort=True):
+        rows.append(
+            {
+                **common,
+                "phase": "evaluation",
+                "episode": int(episode),
+                "team_return": float(team["team_return"].iloc[0]),
+                "objective": float(team["objective"].iloc[0]),
+                "epsilon": None,
+            }
+        )
+    return pd.DataFrame(rows)

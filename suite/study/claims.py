@@ -39,9 +39,18 @@ PAPER = {
 def record(
     claim: str, statistic: str, value: float, threshold: float, verdict: str, **detail: Any
 ) -> dict[str, Any]:
-    """One claim record (JSON-ready: numpy numbers become floats, inf/nan stay floats)."""
+    """One claim record (numpy numbers become floats; inf and nan stay floats here, and the
+    study's writer stores them as standard JSON: null, "inf"). A missing interval is explained
+    in ``no_interval``."""
     if verdict not in VERDICTS:
         raise ValueError(f"verdict must be one of {VERDICTS}, got {verdict!r}")
+    bounds = [detail.get("ci_low"), detail.get("ci_high")]
+    if "ci_low" in detail and any(b is None or not np.isfinite(float(b)) for b in bounds):
+        # claims.json holds null there (standard JSON): say why there is no interval
+        detail.setdefault(
+            "no_interval",
+            "no interval: too few seeds for one (at least 2), or none spread among them",
+        )
     return {
         "claim": claim,
         "statistic": statistic,

@@ -246,6 +246,14 @@ def cell_cost(cell: dict[str, Any], rates: Rates) -> CellCost:
         train_steps = int(cell["train_episodes"]) * per_episode
     elif kind == "scaling":
         train_steps = (int(cell["warmup_episodes"]) + int(cell["timed_episodes"])) * per_episode
+    elif kind == "protocol":  # the learner trains N episodes; a baseline plays N on its starts
+        episodes = int(cell["episodes"])
+        if METHODS[method].learns:
+            train_steps = int(cell["train_episodes"]) * per_episode
+            evaluated.append((config, episodes * per_episode))
+        else:
+            evaluated.append((config, (int(cell["train_episodes"]) + episodes) * per_episode))
+        eval_steps = sum(steps for _, steps in evaluated)
     else:
         train = cell.get("train")
         stages = 1

@@ -22,6 +22,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
+from suite.io import atomic_path  # noqa: E402
 from suite.labels import reference_label  # noqa: E402
 from suite.stats import mean_ci  # noqa: E402
 from suite.style import DPI  # noqa: E402
@@ -43,9 +44,12 @@ def write_figures(drawn: Drawn, out: Path) -> list[Path]:
     pngs = []
     for fig, name in drawn:
         png = out / f"{name}.png"
-        # "tight": legends placed beside the axes are kept, not cut at the figure's edge
-        fig.savefig(png, dpi=DPI, bbox_inches="tight", pad_inches=0.1)
-        fig.savefig(out / f"{name}.pdf", bbox_inches="tight", pad_inches=0.1)
+        # "tight": legends placed beside the axes are kept, not cut at the figure's edge; each
+        # file written whole or not at all (a full disk leaves the previous figure)
+        with atomic_path(png, suffix=".png") as tmp:
+            fig.savefig(tmp, dpi=DPI, bbox_inches="tight", pad_inches=0.1)
+        with atomic_path(out / f"{name}.pdf", suffix=".pdf") as tmp:
+            fig.savefig(tmp, bbox_inches="tight", pad_inches=0.1)
         pngs.append(png)
     plt.close("all")
     return pngs

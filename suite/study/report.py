@@ -77,6 +77,7 @@ def _notebook(spec: StudySpec, results: Path, reports: Path) -> nbformat.Noteboo
         md(
             f"# Study `{spec.name}`{f' — the paper’s {spec.figure}' if spec.figure else ''}\n\n"
             f"{banner}**Claim tested:** {spec.claim}\n\n"
+            f"**Protocol:** {spec.protocol(meta['scale'] == 'quick', seeds=meta['seeds'])}.\n\n"
             f"Made by `{_command(spec, meta)}` ({meta['scale']} scale, {meta['cells']} cells, "
             f"{meta['seeds']} seeds, executor `{meta['executor']}`). Objectives are in nats: "
             "F(V_T) − F(V_0), recomputed from the visited set. Across seeds: the mean over seeds "

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 import platform
 import sys
@@ -11,7 +10,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from suite.io import write_csv_atomic, write_text_atomic
+from suite.io import write_csv_atomic, write_json_atomic
 from suite.provenance import git_state, versions
 from suite.study.cells import run_cell
 from suite.study.executors import ItemFailed, WorkerDied, execute
@@ -110,7 +109,7 @@ def run_study(
             "python": platform.python_version(),
         },
     }
-    write_text_atomic(out / "meta.json", json.dumps(meta, indent=2, default=str))
+    write_json_atomic(out / "meta.json", meta, default=str)
     write_outputs(spec, rows, out, reports_dir, quick)
     return out
 
@@ -127,7 +126,10 @@ def write_outputs(
     from suite.study.checks import check_claim, make_figures
 
     claims = check_claim(spec.check, rows)
-    write_text_atomic(out / "claims.json", json.dumps(claims, indent=2))
+    seeds = int(rows["seed"].nunique()) if "seed" in rows else None
+    protocol = spec.protocol(quick, seeds=seeds)  # every verdict says what was tested
+    claims = [{**claim, "protocol": protocol} for claim in claims]
+    write_json_atomic(out / "claims.json", claims)
     make_figures(spec.check, rows, out)
     if reports_dir is not None:
         from suite.study.report import build_report

@@ -31,7 +31,7 @@ from suite.env import EnvConfig
 from suite.env.config import LENGTHSCALE_RANGE, require_int
 from suite.env.inputs import obs_modes
 from suite.meanfield import MeanFieldConfig
-from suite.methods import METHODS
+from suite.methods import METHODS, learner
 from suite.methods.base import PAPER_METHOD
 from suite.study.keys import cell_key
 
@@ -56,7 +56,9 @@ __all__ = [
 STUDIES_DIR = Path(__file__).resolve().parents[1] / "studies"
 #: where a user's own specs are looked up first, relative to the current folder
 LOCAL_STUDIES = Path("studies")
-KINDS = ("evaluate", "convergence", "scaling")
+KINDS = ("evaluate", "convergence", "scaling", "protocol")
+#: the protocol study's two readings of the paper's start rule
+START_RULES = ("random", "fixed")
 #: what a study name may be: it becomes a folder and a file name
 NAME = re.compile(r"[A-Za-z0-9_]+")
 #: seeds below which a paper-scale run warns (intervals over fewer seeds are very wide)
@@ -94,6 +96,11 @@ class Scale:
         200,
     )
     train_timesteps: int | None = _axis("training robot-steps of the other learners", "count", None)
+    checkpoint_timesteps: tuple[int, ...] = _axis(
+        "robot-steps at which every learner's one training run is also evaluated; every learner, "
+        "MF-LSTM-DQN included, then trains ``train_timesteps`` robot-steps",
+        "counts",
+    )
     stages: tuple[int, ...] = _axis(
         "checkpoints (episodes) of one training run, each evaluated (the last is the budget)",
         "counts",
@@ -105,6 +112,12 @@ class Scale:
     )
     grid: tuple[int, ...] = _axis(
         "sides of square grids, each at the base lengthscale (one factor at a time)", "grid"
+    )
+    start_rules: tuple[str, ...] = _axis(
+        "a protocol cell's start rule: a random start for every training episode (Sec. V), or "
+        "fixed start cells per seed (Fig. 4)",
+        "rules",
+        ("random",),
     )
     transfer_from: tuple[int, ...] = _axis(
         "robot counts of the sweep whose learners are also evaluated with every other count",
@@ -164,6 +177,16 @@ class Scale:
                     f"{where} transfer_from must be a list of robot counts of the sweep's robots "
                     f"{list(robots)}, got {value!r}"
                 )
+        if self.checkpoint_timesteps:
+            top = self.train_timesteps
+            if top is None or any(c >= top for c in self.checkpoint_timesteps):
+                raise ValueError(
+                    f"{where} checkpoint_timesteps must lie below train_timesteps (every "
+                    f"learner's budget in robot-steps), got {list(self.checkpoint_timesteps)} "
+                    f"with train_timesteps = {top}"
+                )
+            if self.stages:
+                raise ValueError(f"{where} give stages or checkpoint_timesteps, not both")
         if self.stages and not any(METHODS[m].learns for m in self.methods):
             raise ValueError(
                 f"{where} stages (checkpoints of each learner's training run) need a learner "
@@ -238,6 +261,15 @@ def _modes(where: str, value: Any) -> tuple[str, ...]:
     return tuple(values)
 
 
+def _rules(where: str, value: Any) -> tuple[str, ...]:
+    values = _listed(value)
+    for rule in values:
+        if rule not in START_RULES:
+            raise ValueError(f"{where} must be a list of {list(START_RULES)}, got {rule!r}")
+    _distinct(where, "start rule", values)
+    return tuple(values)
+
+
 def _pcts(where: str, value: Any) -> tuple[float, ...]:
     values = _listed(value)
     if not all(_is_number(v) and 0 < v <= 100 for v in values):
@@ -292,6 +324,7 @@ _PARSERS = {
     "lengthscales": _lengthscales,
     "grid": _grid,
     "inputs": _inputs,
+    "rules": _rules,
 }
 
 
@@ -333,6 +366,38 @@ class StudySpec:
             hint = " (run it without --quick)" if quick else " (run it with --quick)"
             raise ValueError(f"{self.path.name} has no [{which}] table{hint}")
         return self.scales[which]
+
+    def protocol(self, quick: bool = False, budget: bool = True, seeds: int | None = None) -> str:
+        """Under which protocol this study's verdicts are reached: its start cells, how a
+        learner is judged (its greedy policy at an equal budget, or the paper's best training
+        episode against the baselines' matching best-of-N), and its seeds and episodes. Every
+        claim of ``claims.json``, the report and the README's headline carry it. ``budget``:
+        name the learners' robot-step budget where all of them share one. ``seeds``: the run's
+        seed count where it overrides the spec's."""
+        scale = self.scale(quick)
+        learners = [m for m in scale.methods if METHODS[m].learns]
+        n = int(seeds if seeds is not None else scale.seeds)
+        count = f"{n} seed{'s' if n != 1 else ''}"
+        if self.kind in ("evaluate", "protocol"):
+            count += f" × {scale.episodes} episode{'s' if scale.episodes != 1 else ''}"
+        if self.kind == "protocol":
+            rules = " and ".join(
+                {"fixed": "fixed starts per seed", "random": "random starts"}[r]
+                for r in scale.start_rules
+            )
+            return (
+                f"the paper's: {rules}; the learner's best of {scale.train_episodes:,} training "
+                "episodes as its final solution, against SSPG's mean and the baselines' best of "
+                f"as many episodes on the same start sets; and its greedy policy; {count}"
+            )
+        starts = self.world.get("starts", "random")
+        where = "fixed starts (one world)" if starts == "fixed" else f"{starts} starts"
+        judged = ""
+        if self.kind == "evaluate" and learners:
+            same = budget and scale.checkpoint_timesteps and scale.train_timesteps
+            after = f" after {scale.train_timesteps:,} robot-steps each" if same else ""
+            judged = f"learners act greedily with their trained policy{after} (no best-of-N)"
+        return "; ".join(p for p in (where, judged, count) if p)
 
     def warnings(self, quick: bool, seeds: int | None = None) -> list[str]:
         """What a reader of this run's numbers must be told (fewer than 5 seeds at paper scale)."""
@@ -447,7 +512,14 @@ def load_spec(name: str, directory: Path | None = None) -> StudySpec:
         raise ValueError(f"{where}: a spec needs a [paper] or a [quick] table, or both")
     scales: dict[str, Scale] = {s: Scale.parse(f"{where}: [{s}]", data[s], world) for s in given}
     for which, scale in scales.items():
-        if kind == "evaluate" and not scale.methods:  # the other kinds train the paper's learner
+        if kind == "protocol" and not any(METHODS[m].learns for m in scale.methods):
+            raise ValueError(
+                f"{where}: [{which}] a protocol study needs a learner among its methods (its "
+                "training episodes set the start sets the baselines play)"
+            )
+        if kind == "protocol" and sum(METHODS[m].learns for m in scale.methods) > 1:
+            raise ValueError(f"{where}: [{which}] a protocol study trains one learner")
+        if kind in ("evaluate", "protocol") and not scale.methods:
             raise ValueError(
                 f"{where}: [{which}] methods must name at least one method (none given)"
             )
@@ -464,6 +536,16 @@ def load_spec(name: str, directory: Path | None = None) -> StudySpec:
             raise ValueError(f"{where}: {key} must be a list of non-empty strings, got {value!r}")
         texts[key] = tuple(value)
     hyper = _check_hyperparameters(where, data.get("hyperparameters", {}))
+    for which, scale in scales.items():  # a moved learner must be able to act for other teams
+        for method in scale.methods if scale.transfer_from else ():
+            if METHODS[method].learns:
+                cls = learner(method)
+                why = cls.moves_to_other_teams({**cls.hyperparameters, **hyper.get(method, {})})
+                if why:
+                    raise ValueError(
+                        f"{where}: [{which}] transfer_from moves {method!r} to other team sizes, "
+                        f"but {why}"
+                    )
     return StudySpec(
         name=name,
         kind=kind,
@@ -666,6 +748,8 @@ def _cells_of(
         else:
             run["train_episodes"] = scale.train_episodes
         return [base | run]
+    if spec.kind == "protocol":
+        return _protocol_cells(spec, scale, base, config, first)
     cells = []
     for method in scale.methods:
         learns = METHODS[method].learns
@@ -691,11 +775,50 @@ def _cells_of(
     return cells
 
 
+def _protocol_cells(
+    spec: StudySpec, scale: Scale, base: dict[str, Any], config: EnvConfig, first: bool
+) -> list[dict[str, Any]]:
+    """The paper's protocol: per start rule, the learner trains ``train_episodes`` episodes
+    (keeping its best as the final solution) and every baseline plays as many episodes from the
+    same start sets in the same order, SSPG exploring with the learner's ε schedule; each is
+    also evaluated on ``episodes`` episodes."""
+    learner_name = next(m for m in scale.methods if METHODS[m].learns)
+    hyper = resolved_hyperparameters(spec, learner_name)
+    cells = []
+    for rule in scale.start_rules:
+        world = dict(base["world"], starts=rule)
+        if rule == "fixed":
+            world["start_seed"] = int(base["seed"])  # one set of start cells per seed
+        for method in scale.methods:
+            learns = METHODS[method].learns
+            if not learns and not first:
+                continue  # a heuristic reads no observation: one cell, whatever the input
+            if learns and config.obs_mode not in scale.inputs.get(
+                method, scale.inputs_swept(spec.world)
+            ):
+                continue
+            cell = base | {
+                "world": world,
+                "method": method,
+                "start_rule": rule,
+                "episodes": scale.episodes,
+                "train_episodes": scale.train_episodes,
+                # the learner's options: its training, and the ε schedule SSPG explores with
+                "learner": learner_name,
+                "hyperparameters": hyper,
+            }
+            cells.append(cell)
+    return cells
+
+
 def _training(scale: Scale, method: str) -> dict[str, Any]:
     """How a learner's cell trains: episodes or robot-steps, and any checkpoints evaluated."""
     if scale.stages:  # the uncertainty study: checkpoints of one training run
         stages = sorted(set(scale.stages))
         return {"episodes": stages[-1], "checkpoints": stages}
+    if scale.checkpoint_timesteps:  # one robot-step budget for every learner, and earlier points
+        marks = sorted(set(scale.checkpoint_timesteps))
+        return {"timesteps": scale.train_timesteps, "checkpoints": marks}
     if METHODS[method].trains_in == "episodes" or scale.train_timesteps is None:
         return {"episodes": scale.train_episodes}
     return {"timesteps": scale.train_timesteps}

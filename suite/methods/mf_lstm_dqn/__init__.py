@@ -32,6 +32,10 @@ SOLUTIONS = ("policy", "best_episode")
 class MFLSTMDQNMethod(SB3Learner):
     """MF-LSTM-DQN acting as a team: the greedy recurrent policy, or the stored best episode.
 
+    One recurrent Q-network per robot by default (the paper's Qⁱ); ``shared = true`` is the
+    variant with one network for every robot (it acts for other team sizes). Its rows say which
+    (``networks``), and so do their labels (", shared network").
+
     :param solution: ``"policy"`` (greedy actions of the trained network) or ``"best_episode"``
         (replay the actions of the training episode with the highest team return; needs the same
         start cells, i.e. ``starts="fixed"`` or explicit starts).
@@ -49,6 +53,21 @@ class MFLSTMDQNMethod(SB3Learner):
     n_worlds = 16
     #: the defaults, read from ``Hyperparameters`` (where each is defined and documented)
     hyperparameters: ClassVar[dict[str, Any]] = asdict(Hyperparameters())
+
+    @classmethod
+    def moves_to_other_teams(cls, hyperparameters: dict[str, Any]) -> str | None:
+        if {**cls.hyperparameters, **hyperparameters}["shared"]:
+            return None
+        return (
+            "one network per robot (the default) acts only for the team it was trained with; "
+            "give it shared = true"
+        )
+
+    @classmethod
+    def row_columns(cls, hyperparameters: dict[str, Any]) -> dict[str, Any]:
+        """``networks``: ``"per robot"`` (the paper's Qⁱ, the default) or ``"shared"``."""
+        shared = {**cls.hyperparameters, **hyperparameters}["shared"]
+        return {"networks": "shared" if shared else "per robot"}
 
     def __init__(
         self,

@@ -1,15 +1,17 @@
 """MF-LSTM-DQN: the mean-field recurrent deep Q-learner of Said et al. (IEEE SMC 2021), Algorithm 1.
 
-Each robot's Q-function takes its own observation (location, budget left) and the mean action of
-the other robots at the previous timestep (Eq. 5–6), is an LSTM over the episode, and outputs one
-value per action. Robots act ε-greedily; whole team episodes go to a prioritised episode replay;
+Each robot's Q-function Qⁱ takes its own observation (location, budget left) and the mean action
+of the other robots at the previous timestep (Eq. 5–6), is an LSTM over the episode, and outputs
+one value per action of the admissible set A(v) (the on-grid moves, marked at the end of the
+observation). Robots act ε-greedily among admissible moves; whole team episodes go to a prioritised episode replay;
 after every episode a batch of stored episodes updates the network with Adam on the mean-squared TD
-error towards r + γ max_a Q_target(x', a, ā') (Eq. 7); the episode with the highest team return is
+error towards r + γ max_{a ∈ A(v')} Q_target(x', a, ā') (Eq. 7); the episode with the highest team return is
 kept as the final solution.
 
 Choices the paper leaves open, with their defaults (each an argument):
 
-- parameters shared by all robots (``shared=True``) or one network per robot;
+- one network per robot (default, the paper's Qⁱ) or one shared by all robots (``shared=True``,
+  a named variant: it lets a model trained with n robots act for m);
 - target ``"max"`` (the paper) or ``"boltzmann"``: Σ_a π(a) Q_target(x', a), π = softmax(Q/τ), the
   mean-field value of Yang et al. (2018);
 - mean action of the others (default) or of the whole group (``MeanFieldConfig.include_self``),
@@ -50,12 +52,13 @@ from tqdm import tqdm
 from suite.env import EnvConfig, WorldBatch, world_batch
 from suite.env.config import require_int
 from suite.env.rules import observation_dim
-from suite.io import atomic_path
-from suite.meanfield import N_ACTIONS, MeanFieldConfig
+from suite.io import atomic_path, json_text
+from suite.meanfield import LEARNER_EXTRA, N_ACTIONS, MeanFieldConfig, learner_observations
 from suite.methods.callbacks import TeamReturnLogger
+from suite.methods.masking import admissible_np
 from suite.methods.mf_lstm_dqn.buffer import EpisodeReplay
 from suite.methods.mf_lstm_dqn.policies import RobotQNetworks
-from suite.seeding import seed_learner
+from suite.seeding import seed_learner, training_episode_seeds
 
 
 class _EpisodeEnv:
@@ -124,8 +127,9 @@ class Hyperparameters:
     """Prioritisation exponent α."""
     prioritized_beta0: float = 0.4
     """Initial importance-sampling exponent β (annealed to 1)."""
-    shared: bool = True
-    """One network for every robot (parameter sharing) or one per robot."""
+    shared: bool = False
+    """One network shared by every robot (parameter sharing, a variant) instead of one per robot
+    (the paper's Qⁱ)."""
     max_grad_norm: float = 10.0
     """Gradient clipping norm."""
 
@@ -219,7 +223,7 @@ class MFLSTMDQN:
         self.horizon = config.budget_moves
         self._batch: WorldBatch | None = None
         env_dim = observation_dim(config)
-        self.input_dim = env_dim + N_ACTIONS
+        self.input_dim = env_dim + LEARNER_EXTRA
         self.observation_space = spaces.Box(0.0, 1.0, shape=(self.input_dim,), dtype=np.float32)
         self.action_space = spaces.Discrete(N_ACTIONS)
         self.rng = seed_learner(seed)
@@ -268,8 +272,13 @@ class MFLSTMDQN:
         actions = q.reshape(b, N_ACTIONS).argmax(dim=1).numpy()
         if not deterministic:
             explore = self.rng.random(b) < self.params["exploration_final_eps"]
-            actions = np.where(explore, self.rng.integers(0, N_ACTIONS, size=b), actions)
+            actions = np.where(explore, self._random_moves(obs), actions)
         return actions, (h.numpy(), c.numpy())
+
+    def _random_moves(self, obs: np.ndarray) -> np.ndarray:
+        """A uniformly random admissible move for each observation (…, d)."""
+        draws = np.where(admissible_np(obs), self.rng.random((*obs.shape[:-1], N_ACTIONS)), -1.0)
+        return draws.argmax(axis=-1)
 
     def at_checkpoint(self, episodes: int) -> MFLSTMDQN:
         """A copy of this model acting with the network kept at ``episodes`` (see ``learn``)."""
@@ -484,21 +493,25 @@ class MFLSTMDQN:
         obs_buf = np.empty((e, n, t_max + 1, self.input_dim), dtype=np.float32)
         act_buf = np.empty((e, n, t_max), dtype=np.int64)
         rew_buf = np.empty((e, n, t_max), dtype=np.float32)
-        seeds = self.rng.integers(0, 2**31 - 1, size=e).tolist()
-        x = np.concatenate([batch.reset(seeds), np.zeros((e, n, N_ACTIONS), np.float32)], axis=2)
+        # episode k of the run starts from the cells of its k-th training seed
+        first = self.num_episodes
+        seeds = training_episode_seeds(self.params["seed"], first + e)[first:]
+        zeros = np.zeros((e, n, N_ACTIONS))
+        x = learner_observations(self.config, batch.reset(seeds), zeros, batch.positions)
         state = None
         mf = self.meanfield
         for t in range(t_max):
             obs_buf[:, :, t] = x
             with torch.no_grad():
                 q, state = self.q_net(torch.from_numpy(x).unsqueeze(2), state)
-            actions = q[:, :, 0].argmax(dim=-1).numpy()
+            actions = q[:, :, 0].argmax(dim=-1).numpy()  # among admissible moves (masked Q)
             explore = self.rng.random((e, n)) < epsilon
-            actions = np.where(explore, self.rng.integers(0, N_ACTIONS, size=(e, n)), actions)
+            actions = np.where(explore, self._random_moves(x), actions)
             env_obs, rewards, _ = batch.step(actions)
             # the mean action of the timestep just taken enters the next observation (Eq. 6)
-            meanact = mf.of_actions(actions, batch.positions)
-            x = np.concatenate([env_obs, meanact.astype(np.float32)], axis=2)
+            positions = batch.positions
+            meanact = mf.of_actions(actions, positions)
+            x = learner_observations(self.config, env_obs, meanact, positions)
             act_buf[:, :, t] = actions
             rew_buf[:, :, t] = rewards
         obs_buf[:, :, t_max] = x
@@ -572,7 +585,7 @@ class MFLSTMDQN:
             {"q_net": self.q_net.state_dict(), "q_target": self.q_target.state_dict()}, weights
         )
         with atomic_path(path) as tmp, zipfile.ZipFile(tmp, "w") as archive:
-            archive.writestr("data.json", json.dumps(data, indent=2))
+            archive.writestr("data.json", json_text(data))
             archive.writestr("policy.pth", weights.getvalue())
         return path
 

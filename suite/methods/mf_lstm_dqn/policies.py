@@ -1,15 +1,18 @@
-"""The recurrent Q-network of MF-LSTM-DQN: (observation, mean action) → LSTM → one Q per action."""
+"""The recurrent Q-network of MF-LSTM-DQN: (observation, mean action, admissible moves) → LSTM →
+one Q per action, the inadmissible moves' at ``suite.methods.masking.FILL``."""
 
 from __future__ import annotations
 
 import torch
 from torch import nn
 
+from suite.methods.masking import admissible, masked
+
 
 class LSTMQNetwork(nn.Module):
     """x → tanh(Linear) → LSTM → Linear → Q(·, a) for the 8 actions.
 
-    :param input_dim: robot observation plus the 8-dim mean action.
+    :param input_dim: robot observation plus the 8-dim mean action and the 8 admissible moves.
     :param hidden_size: width of the input layer and of the LSTM.
     :param n_actions: number of actions.
     """
@@ -29,9 +32,11 @@ class LSTMQNetwork(nn.Module):
 
 
 class RobotQNetworks(nn.Module):
-    """Parameter sharing (one network for every robot) or one network per robot.
+    """One network per robot (the paper's Qⁱ, Eq. 7) or one shared by every robot.
 
-    Inputs are laid out robot-major inside each batch row: x (B, n, T, d).
+    Inputs are laid out robot-major inside each batch row: x (B, n, T, d); the Q-values of the
+    moves a row's last 8 entries mark inadmissible are ``FILL``, so every argmax and max (acting,
+    the target) is over admissible moves.
     """
 
     def __init__(self, input_dim: int, hidden_size: int, n_robots: int, shared: bool) -> None:
@@ -45,6 +50,12 @@ class RobotQNetworks(nn.Module):
         self, x: torch.Tensor, state: tuple[torch.Tensor, torch.Tensor] | None = None
     ) -> tuple[torch.Tensor, tuple[torch.Tensor, torch.Tensor]]:
         """x (B, n, T, d) → Q (B, n, T, 8); state (h, c) each (1, B·n, hidden), robot-major."""
+        q, state = self._values(x, state)
+        return masked(q, admissible(x)), state
+
+    def _values(
+        self, x: torch.Tensor, state: tuple[torch.Tensor, torch.Tensor] | None
+    ) -> tuple[torch.Tensor, tuple[torch.Tensor, torch.Tensor]]:
         b, n, t, d = x.shape
         if self.shared:
             q, state = self.nets[0](x.reshape(b * n, t, d), state)
@@ -52,7 +63,7 @@ class RobotQNetworks(nn.Module):
         if n != self.n_robots:
             raise ValueError(
                 f"one network per robot was trained for {self.n_robots} robots, got {n}; "
-                "train with shared=True to act for other team sizes"
+                "train the shared variant (shared=True) to act for other team sizes"
             )
         qs, hs, cs = [], [], []
         for i, net in enumerate(self.nets):

@@ -62,7 +62,35 @@ def _slope_ci(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
     return float(fit.slope), float(fit.slope - half), float(fit.slope + half)
 
 
+def at_budget(rows: pd.DataFrame) -> tuple[pd.DataFrame, dict[int, pd.DataFrame]]:
+    """The rows of the full training budget (every learner's last stage, and the heuristics'),
+    and, per earlier checkpoint in robot-steps, the learners' rows there with the heuristics'."""
+    if "train_timesteps" not in rows or "cell" not in rows or rows["train_timesteps"].isna().all():
+        return rows, {}
+    steps = rows["train_timesteps"]
+    last = steps.isna() | (steps == rows.groupby("cell")["train_timesteps"].transform("max"))
+    heuristics = rows[steps.isna()]
+    earlier = {
+        int(point): pd.concat([heuristics, group], ignore_index=True)
+        for point, group in rows[~last].groupby("train_timesteps")
+    }
+    return rows[last].reset_index(drop=True), earlier
+
+
 def claims(rows: pd.DataFrame) -> list[dict[str, Any]]:
+    rows, earlier = at_budget(rows)
+    out = _claims(rows)
+    for point, stage in earlier.items():  # the paper's claim at each checkpoint of the same runs
+        teams = team_table(stage)
+        for mode in learner_modes(stage):
+            for found in outperforms(teams, "mf_lstm_dqn", mode, "sspg", more_than=3):
+                found["claim"] = f"{found['claim']} (after {point:,} robot-steps of training)"
+                found["detail"]["train_timesteps"] = point
+                out.append(found)
+    return out
+
+
+def _claims(rows: pd.DataFrame) -> list[dict[str, Any]]:
     teams = team_table(rows)
     out: list[dict[str, Any]] = []
     for mode in learner_modes(rows):
@@ -109,7 +137,7 @@ def claims(rows: pd.DataFrame) -> list[dict[str, Any]]:
 
 
 def figures(rows: pd.DataFrame) -> Drawn:
-    teams = team_table(rows)
+    teams = team_table(at_budget(rows)[0])
     drawn = [(_objective_against_robots(teams), "comparison")]
     if BASELINE in set(teams["label"]):
         drawn += [

@@ -25,14 +25,17 @@ def scenario_of(row: pd.Series) -> str:
     pct = row.get("budget_pct")
     if pct is not None and not pd.isna(pct):
         return f"team budget {float(pct):g}%"
-    return f"{int(row['budget_moves'])} moves per robot"
+    moves = int(row["budget_moves"])
+    return f"{moves} move{'s' if moves != 1 else ''} per robot"
 
 
 def scenarios(rows: pd.DataFrame) -> pd.Series:
     """``scenario_of`` for every row, formatted once per budget value."""
     pct, moves = rows["budget_pct"], rows["budget_moves"]
     team = pct.map({v: f"team budget {float(v):g}%" for v in pct.dropna().unique()})
-    per_robot = moves.map({v: f"{int(v)} moves per robot" for v in moves.dropna().unique()})
+    per_robot = moves.map(
+        {v: f"{int(v)} move{'s' if v != 1 else ''} per robot" for v in moves.dropna().unique()}
+    )
     return team.where(pct.notna(), per_robot)
 
 

@@ -17,7 +17,9 @@ from pathlib import Path
 import pandas as pd
 
 from suite.cli import add_world_arguments, config_from_args, method_list
+from suite.env.env import prior_of
 from suite.episodes import evaluate, evaluation_seeds, method_rng, run_episode
+from suite.gp import ConditioningError
 from suite.io import write_csv_atomic
 from suite.methods import METHODS, make
 from suite.stats import bootstrap_ci
@@ -109,6 +111,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise ValueError(f"model: method {args.method!r} does not learn and takes no --model")
         if cls.learns and args.model is None:
             raise ValueError(f"model: method {args.method!r} learns; give --model PATH")
+        if args.model is not None and Path(args.model).is_dir():
+            raise ValueError(
+                f"model: {args.model!r} is a folder; give the model file in it "
+                f"({str(Path(args.model) / 'model.zip')!r})"
+            )
         if args.model is not None and not Path(args.model).is_file():
             raise ValueError(f"model: no such file {args.model!r}")
         if args.solution is not None and not cls.stores_solution:
@@ -132,9 +139,18 @@ def main(argv: Sequence[str] | None = None) -> int:
                     )
         if args.figure is not None and Path(args.figure).resolve() == Path(args.out).resolve():
             raise ValueError(f"figure: {args.figure!r} is also --out; give two different files")
+        if args.figure is not None and Path(args.figure).suffix.lower() not in (".png", ".pdf"):
+            raise ValueError(
+                f"figure: {args.figure!r} must end in .png or .pdf (the figure is written as PNG "
+                "and PDF)"
+            )
         from suite.threads import limit_threads
 
         limit_threads()
+        try:  # a prior too singular to factor is refused before any episode
+            prior_of(config)
+        except ConditioningError as err:
+            raise ValueError(f"world: {err}") from None
         # loading checks the model against this world (input, grid, stored episode)
         if args.model is None:
             policy = make(args.method, config)
@@ -148,9 +164,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     extra = (
         {"model": str(args.model), "solution": args.solution or "policy"} if args.model else None
     )
-    rows = evaluate(
-        config, policy, args.episodes, args.seed, progress=not args.no_progress, extra=extra
-    )
+    try:
+        rows = evaluate(
+            config, policy, args.episodes, args.seed, progress=not args.no_progress, extra=extra
+        )
+    except ConditioningError as err:  # the posterior lost precision mid-episode: the world's fault
+        print(f"{parser.prog}: error: world: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"\ninterrupted: nothing written to {args.out}", file=sys.stderr)
+        return 130
     write_csv_atomic(rows, args.out)
     print(format_summary(summarize(rows)))
     print(f"rows: {args.out}")

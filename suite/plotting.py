@@ -123,7 +123,7 @@ def save_residual_uncertainty(
     add_path_legend(fig, f"each robot's path (episode {episode})")
     fig.suptitle(
         f"residual uncertainty: {config.height}×{config.width}, {config.n_robots} robots, "
-        f"{config.budget_moves} moves\nℓ = {config.lengthscale:g}, nugget = {config.nugget:g}",
+        f"{config.budget_moves} move{'s' if config.budget_moves != 1 else ''}\nℓ = {config.lengthscale:g}, nugget = {config.nugget:g}",
         fontsize=10,
     )
     fig.tight_layout(rect=(0, 0.1, 1, 1))

@@ -66,6 +66,23 @@ def git_state() -> dict[str, Any]:
     return {"git_commit": commit, "git_dirty": bool(status)}
 
 
+def command_line() -> list[str]:
+    """The command that started this process, as it can be rerun: ``python -m suite.train …``
+    for a module of the suite run with ``-m`` (its ``sys.argv[0]`` is the module's file)."""
+    if not sys.argv:
+        return []
+    first = Path(sys.argv[0])
+    package = Path(__file__).resolve().parent
+    try:
+        inside = first.resolve().relative_to(package.parent)
+        if first.suffix != ".py" or inside.parts[0] != package.name or not first.is_file():
+            raise ValueError(first)
+    except (OSError, ValueError):
+        return [first.name, *sys.argv[1:]]
+    module = ".".join(inside.with_suffix("").parts).removesuffix(".__main__")
+    return ["python", "-m", module, *sys.argv[1:]]
+
+
 def now() -> str:
     """The current UTC time, ISO 8601 to the second."""
     return datetime.now(timezone.utc).isoformat(timespec="seconds")
@@ -76,7 +93,7 @@ def provenance(started: str, wall_seconds: float) -> dict[str, Any]:
     return {
         "versions": versions(),
         **git_state(),
-        "command": [Path(sys.argv[0]).name, *sys.argv[1:]] if sys.argv else [],
+        "command": command_line(),
         "started": started,
         "wall_seconds": round(float(wall_seconds), 3),
     }

@@ -91,8 +91,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         if out.exists() and not out.is_dir():
             raise ValueError(f"out: {args.out!r} exists and is not a directory")
         if out.is_dir() and any(out.iterdir()) and not args.overwrite:
+            holds = (out / "model.zip").exists() or (out / "config.json").exists()
             raise ValueError(
                 f"out: {args.out!r} already holds a run; give a new folder, or --overwrite"
+                if holds
+                else f"out: {args.out!r} is not empty (it holds no run); give a new or empty "
+                "folder, or --overwrite"
             )
     except ValueError as err:  # one line naming what was wrong (no usage block); exit 2
         print(f"{parser.prog}: error: {err}", file=sys.stderr)
@@ -103,6 +107,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     budget = Budget(episodes=args.episodes) if args.episodes else Budget(robot_steps=args.timesteps)
     timesteps = budget.to_robot_steps(config)
     cls = learner(args.method)
+    if args.overwrite and (out / "tensorboard").is_dir():  # the old run's curves go with it
+        import shutil
+
+        shutil.rmtree(out / "tensorboard")
     start = time.perf_counter()
     try:
         trained = cls.train(

@@ -176,6 +176,8 @@ class InfoSamplingEnv(ParallelEnv):
         return self._observation_array(), rewards, self.timestep >= self.budget
 
     def _checked_actions(self, actions: Mapping[str, Any]) -> list[int]:
+        if not self.agents and not self.paths:
+            raise ValueError("actions: no episode has started; call reset() before step()")
         if not self.agents:
             raise ValueError("actions: the episode is over (budget spent); call reset() first")
         if not isinstance(actions, Mapping):

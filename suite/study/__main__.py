@@ -9,7 +9,7 @@ from pathlib import Path
 
 from suite.provenance import SOURCE_ROOT
 from suite.study.executors import EXECUTORS
-from suite.study.runner import CellFailed, run_study
+from suite.study.runner import CellFailed, FolderInUse, run_study
 from suite.study.spec import STUDIES_DIR, available_studies, expand, load_spec, record_studies
 
 EPILOG = f"""\
@@ -118,6 +118,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as err:  # one line naming what was wrong (no usage block); exit 2
         print(f"{parser.prog}: error: {err}", file=sys.stderr)
         raise SystemExit(2) from None
+    if not args.dry_run:  # what the machine lacks, before any work: exit 1
+        lacking = _environment(args)
+        if lacking:
+            print(f"{parser.prog}: error: {lacking}", file=sys.stderr)
+            return 1
     if args.dry_run:
         from suite.study.dryrun import dry_run
 
@@ -146,7 +151,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 spec=spec,
                 reuse_stale=args.reuse_stale,
             )
-        except CellFailed as err:
+        except (CellFailed, FolderInUse) as err:
             print(f"error: {err}", file=sys.stderr)
             return 1
         except KeyboardInterrupt:  # exit 130: what is kept, and that a rerun resumes
@@ -174,6 +179,24 @@ def main(argv: Sequence[str] | None = None) -> int:
             for line in update_baseline(pd.read_csv(out / "rows.csv.gz")):
                 print(f"baseline: {line}")
     return 0
+
+
+def _environment(args: argparse.Namespace) -> str | None:
+    """What this machine lacks for the run, or None: a results or reports folder it cannot
+    write (a read-only file system), or Ray for ``--executor ray``."""
+    import importlib.util
+    import os
+
+    folders = [args.results] + ([] if args.no_report else [args.reports])
+    for folder in folders:
+        existing = Path(folder).resolve()
+        while not existing.exists():  # the nearest folder that exists is where it is made
+            existing = existing.parent
+        if not os.access(existing, os.W_OK):
+            return f"{folder!r}: {existing} is not writable (a read-only file system?)"
+    if args.executor == "ray" and importlib.util.find_spec("ray") is None:
+        return "executor: 'ray' needs Ray installed: pip install -e '.[ray]'"
+    return None
 
 
 def _stored(results: Path, name: str, quick: bool) -> int:

@@ -448,7 +448,7 @@ def format_plan(p: Plan, workers: int) -> str:
         evals = sum(p.costs[i].eval_steps for i in run)
         known = [p.costs[i].seconds for i in run]
         time = (
-            "no figure"
+            "unknown"  # a method with no bench figure: listed below
             if any(s is None for s in known)
             else duration(sum(s for s in known if s is not None))
         )

@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import json
 import os
 import platform
+import shutil
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
@@ -22,6 +27,101 @@ from suite.study.store import CellStore
 
 class CellFailed(RuntimeError):
     """A cell of a study raised; the message names it (the finished cells are kept)."""
+
+
+class FolderInUse(ValueError):
+    """Another run holds the results folder's lock; the message names it."""
+
+
+LOCK = ".lock"
+
+
+@contextmanager
+def folder_lock(out: Path, name: str) -> Iterator[None]:
+    """Hold ``out/.lock`` while a run writes ``out``: a second run into the same folder is
+    refused, naming the holder (its process, machine and start), instead of computing every
+    cell twice. A lock whose process on this machine is gone is stale and taken over."""
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / LOCK
+    me = {"pid": os.getpid(), "host": platform.node(), "since": time.strftime("%Y-%m-%d %H:%M:%S")}
+    for _ in range(2):
+        try:
+            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            try:
+                holder = json.loads(path.read_text())
+            except (OSError, ValueError):
+                holder = {}
+            if _alive(holder):
+                raise FolderInUse(
+                    f"{name}: {out} is in use by run {holder.get('pid')} on "
+                    f"{holder.get('host')} (since {holder.get('since')}); wait for it to finish, "
+                    f"or stop it (a stale lock is {path})"
+                ) from None
+            path.unlink(missing_ok=True)  # its process is gone: a stale lock
+            continue
+        with os.fdopen(fd, "w") as handle:
+            handle.write(json.dumps(me))
+        break
+    try:
+        yield
+    finally:
+        path.unlink(missing_ok=True)
+
+
+#: what a study writes from its rows, beside the cell store (figures are every PNG and PDF)
+OUTPUTS = ("rows.csv.gz", "meta.json", "claims.json")
+
+
+@contextmanager
+def outputs_as_one(
+    out: Path, reports_dir: str | os.PathLike | None, name: str, quick: bool
+) -> Iterator[None]:
+    """Write a study's outputs (rows, meta, claims, figures, report) as one: if the block is
+    interrupted or fails (Ctrl-C while the report builds, a full disk), every one of them is put
+    back as it was, so the previous report and its meta.json still belong together; the cells
+    stay stored and a rerun remakes the outputs."""
+    keep = out / ".previous"
+    shutil.rmtree(keep, ignore_errors=True)
+    keep.mkdir()
+    report = None
+    if reports_dir is not None:
+        folder = Path(reports_dir) / "quick" if quick else Path(reports_dir)
+        report = [folder / f"{name}.ipynb", folder / f"{name}.html"]
+    files = [out / f for f in OUTPUTS] + sorted(out.glob("*.png")) + sorted(out.glob("*.pdf"))
+    held = {}
+    for i, path in enumerate(files + (report or [])):
+        if path.is_file():
+            held[path] = keep / f"{i}{path.suffix}"
+            shutil.copy2(path, held[path])
+    try:
+        yield
+    except BaseException:
+        written = [out / f for f in OUTPUTS] + list(out.glob("*.png")) + list(out.glob("*.pdf"))
+        for path in written + (report or []):
+            if path not in held and path.is_file():
+                path.unlink()  # new, with no previous version: removed
+        for path, copy in held.items():
+            os.replace(copy, path)
+        raise
+    finally:
+        shutil.rmtree(keep, ignore_errors=True)
+
+
+def _alive(holder: dict[str, Any]) -> bool:
+    """Whether a lock's holder may still run: another machine's, or a live process here."""
+    pid = holder.get("pid")
+    if not isinstance(pid, int):
+        return False
+    if holder.get("host") != platform.node():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def run_study(
@@ -44,74 +144,76 @@ def run_study(
     spec = spec or load_spec(name)
     cells = expand(spec, quick, seeds)
     out = result_folder(results_dir, spec.name, quick)
-    store = CellStore(out / "cells", reuse_stale=reuse_stale)
-    keys = [cell_key(c) for c in cells]
-    todo = store.todo(cells, keys)
-    for key, why in store.redone.items():
-        print(f"{spec.name}: cell {key} {why}: running it again", file=sys.stderr)
-    start = time.perf_counter()
-    try:
-        for key, rows, wall in execute(
-            run_cell, todo, workers, executor, address, progress, spec.name
-        ):
-            store.write(key, next(c for c, k in zip(cells, keys) if k == key), rows, wall)
-    except WorkerDied as died:
-        done = store.finished(cells, keys)
-        raise CellFailed(
-            f"{spec.name}: a worker process died (killed, or out of memory) while "
-            f"{len(died.unfinished)} cells were unfinished; the {done} finished cells are kept, "
-            "and a rerun resumes from them (with fewer --workers if memory ran out)."
-        ) from died
-    except ItemFailed as failed:
-        cell = todo[failed.index]
-        done = store.finished(cells, keys)
-        raise CellFailed(
-            f"{spec.name}: cell {cell_key(cell)} ({cell['method']}, seed {cell['seed']}, "
-            f"{cell['world']['n_robots']} robots, obs_mode {cell['world']['obs_mode']!r}) failed: "
-            f"{type(failed.error).__name__}: {failed.error}. The other cells were stopped; the "
-            f"{done} finished cells are kept, and a rerun resumes from them."
-        ) from failed.error
-    stored = {k: store.read(k) for k in keys}
-    walls = {k: wall for k, (_, wall) in stored.items()}
-    frames = [frame for frame, _ in stored.values()]
-    rows = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
-    write_csv_atomic(rows, out / "rows.csv.gz")
-    meta = {
-        "study": spec.name,
-        "check": spec.check,
-        "figure": spec.figure,
-        "claim": spec.claim,
-        "scale": "quick" if quick else "paper",
-        "seeds": seeds if seeds is not None else spec.scale(quick).seeds,
-        "cells": len(cells),
-        "cells_run_now": len(todo),
-        "cells_redone": store.redone,
-        **study_fingerprints(cells),
-        "stale_cells_reused": store.stale_reused,
-        "warnings": spec.warnings(quick, seeds),
-        "inputs": sorted(
-            {c["world"]["obs_mode"] for c in cells if c.get("train") or c["kind"] != "evaluate"}
-        ),
-        "executor": executor,
-        "workers": workers,
-        "wall_seconds_this_run": time.perf_counter() - start,
-        "cell_wall_seconds_total": sum(walls.values()),
-        "cell_wall_seconds": walls,
-        "lengthscale_note": "with lengthscale ≥ 1.5 the MI values are set mostly by the nugget "
-        "(cond(Σ) ≈ λ_max/nugget); lengthscale and nugget are columns of every row, cond Σ "
-        "(prior_cond) of every evaluation row",
-        "versions": versions(),
-        **git_state(),
-        "hardware": {
-            "machine": platform.machine(),
-            "processor": platform.processor(),
-            "cores": os.cpu_count(),
-            "python": platform.python_version(),
-        },
-    }
-    write_json_atomic(out / "meta.json", meta, default=str)
-    write_outputs(spec, rows, out, reports_dir, quick)
-    return out
+    with folder_lock(out, spec.name):  # one run at a time writes a results folder
+        store = CellStore(out / "cells", reuse_stale=reuse_stale)
+        keys = [cell_key(c) for c in cells]
+        todo = store.todo(cells, keys)
+        for key, why in store.redone.items():
+            print(f"{spec.name}: cell {key} {why}: running it again", file=sys.stderr)
+        start = time.perf_counter()
+        try:
+            for key, rows, wall in execute(
+                run_cell, todo, workers, executor, address, progress, spec.name
+            ):
+                store.write(key, next(c for c, k in zip(cells, keys) if k == key), rows, wall)
+        except WorkerDied as died:
+            done = store.finished(cells, keys)
+            raise CellFailed(
+                f"{spec.name}: a worker process died (killed, or out of memory) while "
+                f"{len(died.unfinished)} cells were unfinished; the {done} finished cells are kept, "
+                "and a rerun resumes from them (with fewer --workers if memory ran out)."
+            ) from died
+        except ItemFailed as failed:
+            cell = todo[failed.index]
+            done = store.finished(cells, keys)
+            raise CellFailed(
+                f"{spec.name}: cell {cell_key(cell)} ({cell['method']}, seed {cell['seed']}, "
+                f"{cell['world']['n_robots']} robots, obs_mode {cell['world']['obs_mode']!r}) failed: "
+                f"{type(failed.error).__name__}: {failed.error}. The other cells were stopped; the "
+                f"{done} finished cells are kept, and a rerun resumes from them."
+            ) from failed.error
+        stored = {k: store.read(k) for k in keys}
+        walls = {k: wall for k, (_, wall) in stored.items()}
+        frames = [frame for frame, _ in stored.values()]
+        rows = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+        meta = {
+            "study": spec.name,
+            "check": spec.check,
+            "figure": spec.figure,
+            "claim": spec.claim,
+            "scale": "quick" if quick else "paper",
+            "seeds": seeds if seeds is not None else spec.scale(quick).seeds,
+            "cells": len(cells),
+            "cells_run_now": len(todo),
+            "cells_redone": store.redone,
+            **study_fingerprints(cells),
+            "stale_cells_reused": store.stale_reused,
+            "warnings": spec.warnings(quick, seeds),
+            "inputs": sorted(
+                {c["world"]["obs_mode"] for c in cells if c.get("train") or c["kind"] != "evaluate"}
+            ),
+            "executor": executor,
+            "workers": workers,
+            "wall_seconds_this_run": time.perf_counter() - start,
+            "cell_wall_seconds_total": sum(walls.values()),
+            "cell_wall_seconds": walls,
+            "lengthscale_note": "with lengthscale ≥ 1.5 the MI values are set mostly by the nugget "
+            "(cond(Σ) ≈ λ_max/nugget); lengthscale and nugget are columns of every row, cond Σ "
+            "(prior_cond) of every evaluation row",
+            "versions": versions(),
+            **git_state(),
+            "hardware": {
+                "machine": platform.machine(),
+                "processor": platform.processor(),
+                "cores": os.cpu_count(),
+                "python": platform.python_version(),
+            },
+        }
+        with outputs_as_one(out, reports_dir, spec.name, quick):  # all new, or all as before
+            write_csv_atomic(rows, out / "rows.csv.gz")
+            write_json_atomic(out / "meta.json", meta, default=str)
+            write_outputs(spec, rows, out, reports_dir, quick)
+        return out
 
 
 def write_outputs(

@@ -60,7 +60,8 @@ class CellStore:
         return self.folder / f"{key}{ROWS_SUFFIX}", self.folder / f"{key}.json"
 
     def write(self, key: str, cell: dict[str, Any], rows: pd.DataFrame, wall: float) -> None:
-        """Rows first, then the marker: a cell counts as done only when both are whole."""
+        """Rows first, then the marker: a cell counts as done only when both are whole, and rows
+        whose marker could not be written are removed."""
         csv_path, marker = self._paths(key)
         data = gzip_csv(rows)
         write_bytes_atomic(csv_path, data)
@@ -72,7 +73,12 @@ class CellStore:
             "code": cell_fingerprint(cell),
             "wall_seconds": wall,
         }
-        write_text_atomic(marker, json.dumps(record))
+        try:
+            write_text_atomic(marker, json.dumps(record))
+        except BaseException:  # no marker (a full disk, Ctrl-C): no orphan rows either
+            if not marker.is_file():
+                csv_path.unlink(missing_ok=True)
+            raise
 
     def check(self, key: str, cell: dict[str, Any]) -> str | None:
         """None if the stored cell can be reused; else why not ("missing" if never stored)."""

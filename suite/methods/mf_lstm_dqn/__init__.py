@@ -11,6 +11,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from suite.env import EnvConfig, InfoSamplingEnv
+from suite.env.rules import draw_starts
 from suite.io import write_json_atomic
 from suite.looks import Family
 from suite.meanfield import MeanFieldConfig
@@ -22,6 +23,7 @@ from suite.methods.sb3_common import (
     SB3Learner,
     check_world,
 )
+from suite.seeding import world_rng
 
 __all__ = ["MFLSTMDQN", "Hyperparameters", "MFLSTMDQNMethod"]
 
@@ -104,6 +106,14 @@ class MFLSTMDQNMethod(SB3Learner):
                     f"{f' on {grid[0]}×{grid[1]}' if grid else ''}; this world is "
                     f"{config.n_robots} robots × {config.budget_moves} moves on "
                     f"{config.height}×{config.width}: 'best_episode' needs the same world"
+                )
+            # fixed or explicit starts are known now: refuse other start cells before any work
+            starts = np.stack(np.divmod(draw_starts(config, world_rng(0)), config.width), axis=1)
+            if starts.tolist() != best["start_cells"]:
+                raise ValueError(
+                    f"solution: the stored episode starts from {best['start_cells']}, this world "
+                    f"from {starts.tolist()} (start_seed={config.start_seed}); 'best_episode' "
+                    "needs the same start cells (the training's --start-seed or --starts)"
                 )
         self._t = 0
 

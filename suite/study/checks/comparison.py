@@ -17,6 +17,7 @@ import pandas as pd  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
 from suite.aggregate import (  # noqa: E402
+    off_grid_share,
     seed_table,
     team_table,
 )
@@ -368,11 +369,21 @@ def _poi_figure(teams: pd.DataFrame) -> plt.Figure:
     return fig
 
 
+def tables(rows: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
+    """The share of every method's robot-steps spent on moves off the grid (0 where each acts
+    among admissible moves only), at each training budget."""
+    by = [c for c in ("method", "obs_mode", "train_timesteps") if c in rows]
+    share = off_grid_share(rows, by=by)
+    share["off_grid"] = (100 * share["off_grid"]).round(2)
+    return [("Robot-steps on moves off the grid (%), every evaluation episode", share)]
+
+
 CHECK = register_check(
     Check(
         name="comparison",
         kinds=("evaluate",),
         claims=claims,
         figures=figures,
+        tables=tables,
     )
 )

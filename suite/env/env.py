@@ -260,11 +260,10 @@ class InfoSamplingEnv(ParallelEnv):
     def _infos(self) -> dict[str, dict]:
         """Each live robot's cell and ``action_mask`` (PettingZoo's convention: int8, 1 for each
         admissible move, the on-grid king moves of the paper's A(v))."""
+        masks = move_targets(self.config, self.positions)[1].astype(np.int8)  # every robot at once
+        cells = self.positions.tolist()
         return {
-            a: {
-                "cell": (int(self.positions[i, 0]), int(self.positions[i, 1])),
-                "action_mask": self.on_grid(i).astype(np.int8),
-            }
+            a: {"cell": (cells[i][0], cells[i][1]), "action_mask": masks[i]}
             for i, a in enumerate(self.agents)
         }
 

@@ -126,9 +126,9 @@ register_input(
         holds="own cell and budget left",
         note=(
             "saw what the paper's method sees: its own cell (row, col scaled to [0, 1]), the "
-            "fraction of budget left and the mean action of the other robots at the previous "
-            "timestep (Eq. 6); it has no access to the Gaussian process at decision time, the "
-            "paper's point."
+            "fraction of budget left, the mean action of the other robots at the previous "
+            "timestep (Eq. 6) and which of its 8 moves stay on the grid (the paper's A(v)); it "
+            "has no access to the Gaussian process at decision time, the paper's point."
         ),
         look=InputLook(0, "-", "full"),
         paper=True,

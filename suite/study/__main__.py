@@ -9,7 +9,7 @@ from pathlib import Path
 
 from suite.provenance import SOURCE_ROOT
 from suite.study.executors import EXECUTORS
-from suite.study.runner import CellFailed, FolderInUse, run_study
+from suite.study.runner import CellFailed, FolderInUse, result_folder, run_study
 from suite.study.spec import STUDIES_DIR, available_studies, expand, load_spec, record_studies
 
 EPILOG = f"""\
@@ -158,7 +158,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             stored = _stored(Path(args.results), spec.name, args.quick)
             print(
                 f"\ninterrupted: {spec.name}: {stored} finished cell{'s' if stored != 1 else ''} "
-                f"stored in {Path(args.results) / spec.name}; a rerun resumes from them",
+                f"stored in {result_folder(args.results, spec.name, args.quick) / 'cells'}; a "
+                "rerun resumes from them",
                 file=sys.stderr,
             )
             return 130

@@ -86,16 +86,18 @@ def labels(rows: pd.DataFrame) -> pd.Series:
         out = out.where(~shared, out + ", shared network")
     if "variant" in rows:  # a study's variant of a learner (an ablation): ", no mean action"
         out = out.where(variant.isna(), out + ", " + variant.astype(str).str.replace("_", " "))
-    if "train_episodes" in rows:
+    by_episodes = pd.Series(False, index=rows.index)
+    if "train_episodes" in rows:  # checkpoints in episodes (the uncertainty study's)
         stages = rows.groupby(out)["train_episodes"].nunique()
-        several = out.map(stages).fillna(0) > 1
+        by_episodes = out.map(stages).fillna(0) > 1
         episodes = rows["train_episodes"].astype("Int64").astype(str)
-        out = out.where(~several, out + " after " + episodes + " episodes")
-    if "train_timesteps" in rows:  # checkpoints in robot-steps (the comparison's)
+    if "train_timesteps" in rows:  # else in robot-steps (the comparison's)
         stages = rows.groupby(out)["train_timesteps"].nunique()
-        several = out.map(stages).fillna(0) > 1
+        by_steps = (out.map(stages).fillna(0) > 1) & ~by_episodes
         steps = rows["train_timesteps"].map(lambda v: "" if pd.isna(v) else f"{int(v):,}")
-        out = out.where(~several, out + " after " + steps + " robot-steps")
+        out = out.where(~by_steps, out + " after " + steps + " robot-steps")
+    if "train_episodes" in rows:
+        out = out.where(~by_episodes, out + " after " + episodes + " episodes")
     return out
 
 

@@ -214,3 +214,37 @@ def test_a_model_copied_alone_acts_as_with_its_config_json(tmp_path):
     model.save(tmp_path / "bare.zip")
     with pytest.raises(ValueError, match="carries no record of its training"):
         cls.load(tmp_path / "bare.zip", config)
+
+
+def test_a_label_names_one_training_stage_in_its_own_unit():
+    """The uncertainty study's stages are episodes (their robot-steps follow from them); the
+    comparison's checkpoint is in robot-steps: one suffix each, never both."""
+    from suite.labels import labels, style_of
+
+    episodes = pd.DataFrame(
+        {
+            "method": ["mf_lstm_dqn"] * 2,
+            "obs_mode": ["paper"] * 2,
+            "train_episodes": [50, 4253],
+            "train_timesteps": [7000, 595420],
+        }
+    )
+    assert labels(episodes).tolist() == [
+        "MF-LSTM-DQN (paper input) after 50 episodes",
+        "MF-LSTM-DQN (paper input) after 4253 episodes",
+    ]
+    steps = pd.DataFrame(
+        {
+            "method": ["ppo", "ppo", "sspg"],
+            "obs_mode": ["paper", "paper", "paper"],
+            "train_episodes": [None, None, None],
+            "train_timesteps": [200000, 450000, None],
+        }
+    )
+    found = labels(steps).tolist()
+    assert found == [
+        "PPO (paper input) after 200,000 robot-steps",
+        "PPO (paper input) after 450,000 robot-steps",
+        "SSPG",
+    ]
+    assert style_of(found[0]) == style_of("PPO (paper input)")

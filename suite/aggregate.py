@@ -172,8 +172,9 @@ def off_grid_share(rows: pd.DataFrame, by: Sequence[str] = ("method", "obs_mode"
     ``path`` column (JSON, one robot's cells per row): columns ``steps`` and ``off_grid``."""
     import json
 
-    moves = rows["path"].map(lambda p: len(json.loads(p)) - 1)
-    stayed = rows["path"].map(lambda p: steps_in_place(json.loads(p)))
+    paths = rows["path"].map(json.loads)
+    moves = paths.map(len) - 1
+    stayed = paths.map(steps_in_place)
     keys = [rows[k].fillna("") if k in rows else pd.Series("", index=rows.index) for k in by]
     frame = pd.DataFrame({"steps": moves, "stayed": stayed})
     grouped = frame.groupby([k.rename(n) for k, n in zip(keys, by)], sort=True).sum()

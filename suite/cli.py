@@ -4,9 +4,21 @@ from __future__ import annotations
 
 import argparse
 import json
-from typing import Any
+import sys
+from typing import Any, NoReturn
 
 from suite.env import INPUTS, EnvConfig, obs_modes
+
+
+def refuse(parser: argparse.ArgumentParser, err: Exception) -> NoReturn:
+    """A bad input: one line naming what was wrong (no usage block), exit 2."""
+    print(f"{parser.prog}: error: {err}", file=sys.stderr)
+    raise SystemExit(2) from None
+
+
+def os_error_line(err: OSError) -> str:
+    """What the machine lacked, in one line: "No space left on device: /path"."""
+    return f"{err.strerror or err}" + (f": {err.filename}" if err.filename else "")
 
 
 def add_world_arguments(parser: argparse.ArgumentParser) -> None:

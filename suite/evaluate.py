@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from suite.cli import add_world_arguments, config_from_args, method_list
+from suite.cli import add_world_arguments, config_from_args, method_list, refuse
 from suite.env.env import prior_of
 from suite.episodes import evaluate, evaluation_seeds, method_rng, run_episode
 from suite.gp import ConditioningError
@@ -158,9 +158,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             policy = cls.load(args.model, config, solution=args.solution)
         else:
             policy = cls.load(args.model, config)
-    except ValueError as err:  # one line naming what was wrong (no usage block); exit 2
-        print(f"{parser.prog}: error: {err}", file=sys.stderr)
-        raise SystemExit(2) from None
+    except ValueError as err:
+        refuse(parser, err)
     extra = (
         {"model": str(args.model), "solution": args.solution or "policy"} if args.model else None
     )

@@ -15,7 +15,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from suite.cli import add_world_arguments, config_from_args, method_list
+from suite.cli import add_world_arguments, config_from_args, method_list, os_error_line, refuse
 from suite.meanfield import MeanFieldConfig
 from suite.methods import METHODS, Budget, learner
 
@@ -70,12 +70,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise ValueError(
                 f"method must be a learning method, one of {learners}; got {args.method!r}"
             )
-        allowed = METHODS[args.method].obs_modes
-        if allowed is not None and config.obs_mode not in allowed:
-            raise ValueError(
-                f"method {args.method!r} trains on obs_mode in {list(allowed)}, got "
-                f"obs_mode={config.obs_mode!r}; add --obs-mode {allowed[0]}"
-            )
+        learner(args.method).check_input(config, flag="--obs-mode")
         if args.timesteps is not None and args.timesteps < 1:
             raise ValueError(f"timesteps must be an integer ≥ 1, got {args.timesteps}")
         if args.episodes is not None and args.episodes < 1:
@@ -98,9 +93,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 else f"out: {args.out!r} is not empty (it holds no run); give a new or empty "
                 "folder, or --overwrite"
             )
-    except ValueError as err:  # one line naming what was wrong (no usage block); exit 2
-        print(f"{parser.prog}: error: {err}", file=sys.stderr)
-        raise SystemExit(2) from None
+    except ValueError as err:
+        refuse(parser, err)
     from suite.threads import limit_threads
 
     limit_threads()
@@ -126,8 +120,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"\ninterrupted: no model saved in {out}", file=sys.stderr)
         return 130
     except OSError as err:  # exit 1: the environment (a full disk, a read-only folder)
-        where = f": {err.filename}" if err.filename else ""
-        print(f"error: {err.strerror or err}{where}", file=sys.stderr)
+        print(f"error: {os_error_line(err)}", file=sys.stderr)
         return 1
     seconds = time.perf_counter() - start
     done = int(trained.info.get("timesteps", timesteps))

@@ -141,12 +141,6 @@ def protocol(spec: StudySpec, claims: list[dict] | None = None) -> str:
     return spec.protocol(budget=claims is None)
 
 
-def _learns(method: str) -> bool:
-    from suite.methods import METHODS
-
-    return method in METHODS and METHODS[method].learns
-
-
 def tables(results: Path) -> str:
     """The two markdown tables: the claims with their verdicts, then each study's cost. A study
     of a paper figure shows every claim; a study beyond the paper (no figure) shows its summary

@@ -87,6 +87,17 @@ class Learner(Method):
     info: dict[str, Any]
 
     @classmethod
+    def check_input(cls, config: EnvConfig, flag: str | None = None) -> None:
+        """ValueError if this learner does not train on ``config``'s input (``obs_modes``);
+        ``flag`` (a command's option, ``--obs-mode``) is named with the input to give it."""
+        if cls.obs_modes is not None and config.obs_mode not in cls.obs_modes:
+            hint = f"; add {flag} {cls.obs_modes[0]}" if flag else ""
+            raise ValueError(
+                f"method {cls.name!r} trains on obs_mode in {list(cls.obs_modes)}, got "
+                f"obs_mode={config.obs_mode!r}{hint}"
+            )
+
+    @classmethod
     def moves_to_other_teams(cls, hyperparameters: dict[str, Any]) -> str | None:
         """None if a model trained with these (resolved) hyperparameters can act for another
         team size (``moved_to``), else why not."""
@@ -264,6 +275,16 @@ def learner(name: str) -> type[Learner]:
         known = sorted(m for m, c in METHODS.items() if issubclass(c, Learner))
         raise ValueError(f"method must be a learner, one of {known}, got {name!r}")
     return cls
+
+
+def exploration_rate(params: dict[str, Any], progress: float) -> float:
+    """ε at ``progress`` (0 to 1) of a run: linear from ``exploration_initial_eps`` to
+    ``exploration_final_eps`` over ``exploration_fraction`` of it, then flat (MF-LSTM-DQN's
+    schedule, and the one the protocol study's SSPG explores with)."""
+    fraction = params["exploration_fraction"]
+    frac = min(1.0, progress / fraction) if fraction > 0 else 1.0
+    start = params["exploration_initial_eps"]
+    return start + frac * (params["exploration_final_eps"] - start)
 
 
 def make(name: str, config: EnvConfig, **kwargs: Any) -> Method:

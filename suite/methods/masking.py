@@ -59,6 +59,13 @@ def masked(values: th.Tensor, mask: th.Tensor) -> th.Tensor:
     return th.where(mask, values, th.full_like(values, FILL))
 
 
+def uniform_admissible(rng: np.random.Generator, obs: np.ndarray) -> np.ndarray:
+    """One uniformly random admissible move per observation (…, d), drawn by ``rng`` (a
+    learner's own generator; ``random_admissible`` draws with an action space's)."""
+    draws = np.where(admissible_np(obs), rng.random((*obs.shape[:-1], N_MOVES)), -1.0)
+    return draws.argmax(axis=-1)
+
+
 def random_admissible(space: spaces.Discrete, obs: np.ndarray) -> np.ndarray:
     """One uniformly random admissible move per observation row, drawn by ``space``'s own
     generator (the one SB3 seeds), as ``space.sample()`` draws an unmasked one."""

@@ -156,11 +156,7 @@ class SB3Learner(Learner):
         """
         budget = Budget.of(budget)
         require_int("seed", seed, 0)
-        if cls.obs_modes is not None and config.obs_mode not in cls.obs_modes:
-            raise ValueError(
-                f"method {cls.name!r} trains on obs_mode in {list(cls.obs_modes)}, got "
-                f"obs_mode={config.obs_mode!r}"
-            )
+        cls.check_input(config)
         kept = tuple(sorted({int(c) for c in checkpoints}))
         for c in kept:
             if not 1 <= c <= budget.value:

@@ -7,9 +7,10 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from suite.cli import os_error_line, refuse
 from suite.provenance import SOURCE_ROOT
 from suite.study.executors import EXECUTORS
-from suite.study.runner import CellFailed, FolderInUse, result_folder, run_study
+from suite.study.runner import CellFailed, FolderInUse, report_folder, result_folder, run_study
 from suite.study.spec import STUDIES_DIR, available_studies, expand, load_spec, record_studies
 
 EPILOG = f"""\
@@ -115,9 +116,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         for folder in (args.results, args.reports):
             if Path(folder).exists() and not Path(folder).is_dir():
                 raise ValueError(f"{folder!r} exists and is not a directory")
-    except ValueError as err:  # one line naming what was wrong (no usage block); exit 2
-        print(f"{parser.prog}: error: {err}", file=sys.stderr)
-        raise SystemExit(2) from None
+    except ValueError as err:
+        refuse(parser, err)
     if not args.dry_run:  # what the machine lacks, before any work: exit 1
         lacking = _environment(args)
         if lacking:
@@ -155,22 +155,21 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"error: {err}", file=sys.stderr)
             return 1
         except KeyboardInterrupt:  # exit 130: what is kept, and that a rerun resumes
-            stored = _stored(Path(args.results), spec.name, args.quick)
+            cells = result_folder(args.results, spec.name, args.quick) / "cells"
+            stored = len(list(cells.glob("*.json"))) if cells.is_dir() else 0
             print(
                 f"\ninterrupted: {spec.name}: {stored} finished cell{'s' if stored != 1 else ''} "
-                f"stored in {result_folder(args.results, spec.name, args.quick) / 'cells'}; a "
-                "rerun resumes from them",
+                f"stored in {cells}; a rerun resumes from them",
                 file=sys.stderr,
             )
             return 130
         except OSError as err:  # exit 1: the environment (a full disk, a read-only folder)
-            where = f": {err.filename}" if err.filename else ""
-            print(f"error: {spec.name}: {err.strerror or err}{where}", file=sys.stderr)
+            print(f"error: {spec.name}: {os_error_line(err)}", file=sys.stderr)
             return 1
         except ImportError as err:  # exit 1: an optional dependency is missing
             print(f"error: {spec.name}: {err}", file=sys.stderr)
             return 1
-        report = Path(args.reports) / ("quick" if args.quick else "") / f"{spec.name}.html"
+        report = report_folder(args.reports, args.quick) / f"{spec.name}.html"
         print(f"{spec.name}: {out}" + ("" if args.no_report else f" (report: {report})"))
         if args.update_baseline:
             import pandas as pd
@@ -198,12 +197,6 @@ def _environment(args: argparse.Namespace) -> str | None:
     if args.executor == "ray" and importlib.util.find_spec("ray") is None:
         return "executor: 'ray' needs Ray installed: pip install -e '.[ray]'"
     return None
-
-
-def _stored(results: Path, name: str, quick: bool) -> int:
-    """How many finished cells a study's cell store holds."""
-    folder = results / name / ("quick" if quick else "") / "cells"
-    return len(list(folder.glob("*.json"))) if folder.is_dir() else 0
 
 
 if __name__ == "__main__":

@@ -15,6 +15,7 @@ from suite.env.env import prior_of
 from suite.episodes import evaluate, run_episode
 from suite.meanfield import MeanFieldConfig
 from suite.methods import METHODS, Budget, learner, make
+from suite.methods.base import exploration_rate
 from suite.methods.callbacks import EpisodeLog
 from suite.schema import config_columns
 from suite.seeding import training_episode_seeds
@@ -178,14 +179,7 @@ def exploration_schedule(hyperparameters: dict[str, Any], episodes: int) -> list
     """ε of each of a run's ``episodes`` training episodes under an ε-greedy learner's linear
     schedule (``exploration_initial_eps`` to ``exploration_final_eps`` over
     ``exploration_fraction`` of the run), the episode's place in the run taken as its progress."""
-    start = float(hyperparameters["exploration_initial_eps"])
-    end = float(hyperparameters["exploration_final_eps"])
-    fraction = float(hyperparameters["exploration_fraction"])
-    out = []
-    for k in range(int(episodes)):
-        progress = min(1.0, (k / episodes) / fraction) if fraction > 0 else 1.0
-        out.append(start + progress * (end - start))
-    return out
+    return [exploration_rate(hyperparameters, k / episodes) for k in range(int(episodes))]
 
 
 def _protocol_cell(cell: dict[str, Any], config: EnvConfig) -> pd.DataFrame:

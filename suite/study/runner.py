@@ -84,21 +84,23 @@ def outputs_as_one(
     keep = out / ".previous"
     shutil.rmtree(keep, ignore_errors=True)
     keep.mkdir()
-    report = None
+    report = []
     if reports_dir is not None:
-        folder = Path(reports_dir) / "quick" if quick else Path(reports_dir)
+        folder = report_folder(reports_dir, quick)
         report = [folder / f"{name}.ipynb", folder / f"{name}.html"]
-    files = [out / f for f in OUTPUTS] + sorted(out.glob("*.png")) + sorted(out.glob("*.pdf"))
+
+    def outputs() -> list[Path]:
+        return [out / f for f in OUTPUTS] + sorted(out.glob("*.png")) + sorted(out.glob("*.pdf"))
+
     held = {}
-    for i, path in enumerate(files + (report or [])):
+    for i, path in enumerate(outputs() + report):
         if path.is_file():
             held[path] = keep / f"{i}{path.suffix}"
             shutil.copy2(path, held[path])
     try:
         yield
     except BaseException:
-        written = [out / f for f in OUTPUTS] + list(out.glob("*.png")) + list(out.glob("*.pdf"))
-        for path in written + (report or []):
+        for path in outputs() + report:
             if path not in held and path.is_file():
                 path.unlink()  # new, with no previous version: removed
         for path, copy in held.items():
@@ -236,8 +238,13 @@ def write_outputs(
     if reports_dir is not None:
         from suite.study.report import build_report
 
-        build_report(spec, out, Path(reports_dir) / "quick" if quick else Path(reports_dir))
+        build_report(spec, out, report_folder(reports_dir, quick))
     return claims
+
+
+def report_folder(reports_dir: str | os.PathLike, quick: bool) -> Path:
+    """Where a study's report goes: quick runs' under ``quick/``."""
+    return Path(reports_dir) / "quick" if quick else Path(reports_dir)
 
 
 def result_folder(results_dir: str | os.PathLike, name: str, quick: bool) -> Path:

@@ -512,13 +512,17 @@ def load_spec(name: str, directory: Path | None = None) -> StudySpec:
         raise ValueError(f"{where}: a spec needs a [paper] or a [quick] table, or both")
     scales: dict[str, Scale] = {s: Scale.parse(f"{where}: [{s}]", data[s], world) for s in given}
     for which, scale in scales.items():
-        if kind == "protocol" and not any(METHODS[m].learns for m in scale.methods):
+        trained = sum(METHODS[m].learns for m in scale.methods)
+        if kind == "protocol" and trained != 1:
             raise ValueError(
-                f"{where}: [{which}] a protocol study needs a learner among its methods (its "
-                "training episodes set the start sets the baselines play)"
+                f"{where}: [{which}] a protocol study trains one learner"
+                + (
+                    " and needs a learner among its methods (its training episodes set the "
+                    "start sets the baselines play)"
+                    if trained == 0
+                    else f", got {trained}"
+                )
             )
-        if kind == "protocol" and sum(METHODS[m].learns for m in scale.methods) > 1:
-            raise ValueError(f"{where}: [{which}] a protocol study trains one learner")
         if kind in ("evaluate", "protocol") and not scale.methods:
             raise ValueError(
                 f"{where}: [{which}] methods must name at least one method (none given)"
@@ -749,7 +753,7 @@ def _cells_of(
             run["train_episodes"] = scale.train_episodes
         return [base | run]
     if spec.kind == "protocol":
-        return _protocol_cells(spec, scale, base, config, first)
+        return _protocol_cells(spec, scale, base, config, first, swept)
     cells = []
     for method in scale.methods:
         learns = METHODS[method].learns
@@ -776,7 +780,12 @@ def _cells_of(
 
 
 def _protocol_cells(
-    spec: StudySpec, scale: Scale, base: dict[str, Any], config: EnvConfig, first: bool
+    spec: StudySpec,
+    scale: Scale,
+    base: dict[str, Any],
+    config: EnvConfig,
+    first: bool,
+    swept: list[str],
 ) -> list[dict[str, Any]]:
     """The paper's protocol: per start rule, the learner trains ``train_episodes`` episodes
     (keeping its best as the final solution) and every baseline plays as many episodes from the
@@ -793,10 +802,8 @@ def _protocol_cells(
             learns = METHODS[method].learns
             if not learns and not first:
                 continue  # a heuristic reads no observation: one cell, whatever the input
-            if learns and config.obs_mode not in scale.inputs.get(
-                method, scale.inputs_swept(spec.world)
-            ):
-                continue
+            if learns and config.obs_mode not in scale.inputs.get(method, swept):
+                continue  # an input of another learner's own ``inputs``
             cell = base | {
                 "world": world,
                 "method": method,

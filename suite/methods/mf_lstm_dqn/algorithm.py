@@ -54,8 +54,9 @@ from suite.env.config import require_int
 from suite.env.rules import observation_dim
 from suite.io import atomic_path, json_text
 from suite.meanfield import LEARNER_EXTRA, N_ACTIONS, MeanFieldConfig, learner_observations
+from suite.methods.base import exploration_rate
 from suite.methods.callbacks import TeamReturnLogger
-from suite.methods.masking import admissible_np
+from suite.methods.masking import uniform_admissible
 from suite.methods.mf_lstm_dqn.buffer import EpisodeReplay
 from suite.methods.mf_lstm_dqn.policies import RobotQNetworks
 from suite.seeding import seed_learner, training_episode_seeds
@@ -222,6 +223,7 @@ class MFLSTMDQN:
         self.n_robots = config.n_robots
         self.horizon = config.budget_moves
         self._batch: WorldBatch | None = None
+        self._world_seeds: list[int] = []  # of the run's episodes (``_episode_seeds``)
         env_dim = observation_dim(config)
         self.input_dim = env_dim + LEARNER_EXTRA
         self.observation_space = spaces.Box(0.0, 1.0, shape=(self.input_dim,), dtype=np.float32)
@@ -276,9 +278,8 @@ class MFLSTMDQN:
         return actions, (h.numpy(), c.numpy())
 
     def _random_moves(self, obs: np.ndarray) -> np.ndarray:
-        """A uniformly random admissible move for each observation (…, d)."""
-        draws = np.where(admissible_np(obs), self.rng.random((*obs.shape[:-1], N_ACTIONS)), -1.0)
-        return draws.argmax(axis=-1)
+        """A uniformly random admissible move for each observation (…, d), by its generator."""
+        return uniform_admissible(self.rng, obs)
 
     def at_checkpoint(self, episodes: int) -> MFLSTMDQN:
         """A copy of this model acting with the network kept at ``episodes`` (see ``learn``)."""
@@ -292,13 +293,7 @@ class MFLSTMDQN:
         return model
 
     def _epsilon(self, progress: float) -> float:
-        p = self.params
-        frac = (
-            min(1.0, progress / p["exploration_fraction"]) if p["exploration_fraction"] > 0 else 1.0
-        )
-        return p["exploration_initial_eps"] + frac * (
-            p["exploration_final_eps"] - p["exploration_initial_eps"]
-        )
+        return exploration_rate(self.params, progress)
 
     # ----------------------------------------------------------------------------- learning
     @property
@@ -493,9 +488,7 @@ class MFLSTMDQN:
         obs_buf = np.empty((e, n, t_max + 1, self.input_dim), dtype=np.float32)
         act_buf = np.empty((e, n, t_max), dtype=np.int64)
         rew_buf = np.empty((e, n, t_max), dtype=np.float32)
-        # episode k of the run starts from the cells of its k-th training seed
-        first = self.num_episodes
-        seeds = training_episode_seeds(self.params["seed"], first + e)[first:]
+        seeds = self._episode_seeds(self.num_episodes, e)
         zeros = np.zeros((e, n, N_ACTIONS))
         x = learner_observations(self.config, batch.reset(seeds), zeros, batch.positions)
         state = None
@@ -516,6 +509,13 @@ class MFLSTMDQN:
             rew_buf[:, :, t] = rewards
         obs_buf[:, :, t_max] = x
         return obs_buf, act_buf, rew_buf
+
+    def _episode_seeds(self, first: int, count: int) -> list[int]:
+        """The world seeds of the run's episodes ``first`` to ``first + count`` (episode k starts
+        from the cells of its k-th training seed), kept and doubled as the run goes on."""
+        if len(self._world_seeds) < first + count:
+            self._world_seeds = training_episode_seeds(self.params["seed"], 2 * (first + count))
+        return self._world_seeds[first : first + count]
 
     def _train_step(self, replay: EpisodeReplay, beta: float) -> float:
         p = self.params

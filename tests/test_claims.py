@@ -805,3 +805,32 @@ def test_transfer_tests_a_moved_policy_against_one_trained_there_both_ways():
     ]
     want = np.mean([(80 + 14 + s) * 0.9 / (100 + 14) for s in range(5)])
     assert cell["ratio"].item() == pytest.approx(want, abs=0.01)
+
+
+def test_comparison_judges_the_paper_claim_at_each_checkpoint_of_the_same_runs_both_ways():
+    """Rows of one training run evaluated at 200,000 and at 450,000 robot-steps: the claims without
+    a suffix read the full budget only, those "(after 200,000 robot-steps …)" the checkpoint."""
+
+    def rows_at(steps, mf):
+        def objective(method, mode, scenario, n):
+            return {"rw": 50.0, "sspg": 90.0, "mf_lstm_dqn": mf}[method]
+
+        rows = _team_rows(objective)
+        learner = rows["method"] == "mf_lstm_dqn"
+        rows["train_timesteps"] = np.where(learner, steps, np.nan)
+        keys = rows[["method", "obs_mode", "n_robots", "budget_pct", "seed"]]
+        rows["cell"] = keys.apply(lambda r: "/".join(map(str, r)), axis=1)
+        return rows[learner] if steps == 200000 else rows
+
+    # better than SSPG after the full budget, worse at the checkpoint
+    both = pd.concat([rows_at(200000, 60.0), rows_at(450000, 120.0)], ignore_index=True)
+    found = check_claim("comparison", both)
+    summary = "outperforms SSPG for more than three robots, in every setting"
+    assert _verdicts(found, summary + " (after 200,000 robot-steps")[0] == "refuted"
+    full = [r["verdict"] for r in found if r["claim"].endswith(summary)]
+    assert full and set(full) == {"confirmed"}
+    # the other way round
+    both = pd.concat([rows_at(200000, 120.0), rows_at(450000, 60.0)], ignore_index=True)
+    found = check_claim("comparison", both)
+    assert _verdicts(found, summary + " (after 200,000 robot-steps")[0] == "confirmed"
+    assert {r["verdict"] for r in found if r["claim"].endswith(summary)} == {"refuted"}

@@ -9,6 +9,7 @@ the order labels are reported in, and the reference every figure and claim compa
 
 from __future__ import annotations
 
+import dataclasses
 import re
 
 import pandas as pd
@@ -16,6 +17,7 @@ import pandas as pd
 from suite.env.inputs import INPUTS
 from suite.methods import METHODS
 from suite.methods.base import REFERENCE
+from suite.methods.symmetry import DECODING_LABEL
 from suite.style import Family, Style, fallback_style
 
 __all__ = [
@@ -74,7 +76,7 @@ def beyond_paper_methods() -> list[str]:
 
 def labels(rows: pd.DataFrame) -> pd.Series:
     """Each row's label: the method, the learner's input, its form (MF-LSTM-DQN's ", shared
-    network"; a study's variant), and the training length where one learner was evaluated at
+    network"; a study's variant), its decoding (", best of 8 symmetric starts"), and the training length where one learner was evaluated at
     several (the uncertainty study's checkpoints)."""
     modes = rows["obs_mode"] if "obs_mode" in rows else pd.Series(None, index=rows.index)
     out = pd.Series(
@@ -86,6 +88,9 @@ def labels(rows: pd.DataFrame) -> pd.Series:
         out = out.where(~shared, out + ", shared network")
     if "variant" in rows:  # a study's variant of a learner (an ablation): ", no mean action"
         out = out.where(variant.isna(), out + ", " + variant.astype(str).str.replace("_", " "))
+    if "decoding" in rows:  # decoded as the best of the symmetric images of each start
+        for decoding, words in DECODING_LABEL.items():
+            out = out.where(rows["decoding"] != decoding, out + ", " + words)
     by_episodes = pd.Series(False, index=rows.index)
     if "train_episodes" in rows:  # checkpoints in episodes (the uncertainty study's)
         stages = rows.groupby(out)["train_episodes"].nunique()
@@ -139,7 +144,9 @@ def _styles() -> dict[str, Style]:
 def style_of(label: str) -> Style:
     """The style of a label of ``labels``: its method's look with its input's; a checkpoint
     ("… after 400 episodes") or a variant ("…, no mean action") keeps its learner's. A label no
-    method or input declares gets a stable fallback."""
+    method or input declares gets a stable fallback. A label decoded as the best of the
+    symmetric starts keeps its method's colour and marker, half-filled and dotted, so that it
+    stands beside the single decoding."""
     styles = _styles()
     base = label
     while base not in styles:
@@ -147,6 +154,8 @@ def style_of(label: str) -> Style:
         if stripped == base:
             return fallback_style(label)
         base = stripped
+    if any(f", {words}" in label for words in DECODING_LABEL.values()):
+        return dataclasses.replace(styles[base], fill="left", linestyle=(0, (1, 1.5)))
     return styles[base]
 
 

@@ -834,3 +834,70 @@ def test_comparison_judges_the_paper_claim_at_each_checkpoint_of_the_same_runs_b
     found = check_claim("comparison", both)
     assert _verdicts(found, summary + " (after 200,000 robot-steps")[0] == "confirmed"
     assert {r["verdict"] for r in found if r["claim"].endswith(summary)} == {"refuted"}
+
+
+def _decoded_rows(objective, seeds=5):
+    """Beyond-study rows with both decodings: objective(method, decoding) per episode, the
+    search decoded once (it is its own search)."""
+    methods = (("sspg", "paper"), ("pomo_residual", "team_gains"), ("search", "paper"))
+    frames = []
+    for decoding in ("single", "symmetric"):
+        part = _team_rows(
+            lambda m, mode, s, n, d=decoding: objective(m, "single" if m == "search" else d),
+            seeds=seeds,
+            robots=(5, 7),
+            methods=methods,
+        )
+        part["decoding"] = decoding
+        frames.append(part[(part["method"] != "search") | (decoding == "single")])
+    return pd.concat(frames, ignore_index=True)
+
+
+POMO = "POMO-residual (with patches and SSPG-sequential gains)"
+
+
+def test_versus_sspg_divides_a_decoded_method_by_sspg_decoded_alike_both_ways():
+    table = {
+        ("sspg", "single"): 100.0,
+        ("sspg", "symmetric"): 103.0,
+        ("pomo_residual", "single"): 104.0,
+        ("pomo_residual", "symmetric"): 108.0,
+        ("search", "single"): 120.0,
+    }
+    records = check_claim("versus_sspg", _decoded_rows(lambda m, d: table[(m, d)]))
+    _check_records(records)
+    best8 = f"{POMO}, best of 8 symmetric starts beats SSPG, best of 8 symmetric starts episode"
+    r = next(r for r in records if r["claim"].startswith(f"[beyond the paper] {best8}"))
+    assert r["value"] == pytest.approx(108 / 103, abs=0.01)  # not 108 / 100: the same selection
+    assert r["verdict"] == "confirmed" and r["detail"]["decoding"] == "symmetric"
+    assert r["detail"]["gap_closed"] == pytest.approx(0.4, abs=0.05)  # (108 − 100) / (120 − 100)
+    assert r["detail"]["best_known"] == pytest.approx(120.0, abs=1.5)
+    single = next(r for r in records if f"{POMO} beats SSPG episode by episode (" in r["claim"])
+    assert single["value"] == pytest.approx(1.04, abs=0.01)
+    assert single["detail"]["gap_closed"] == pytest.approx(0.2, abs=0.05)
+    own = next(
+        r for r in records if "SSPG, best of 8 symmetric starts beats SSPG episode" in r["claim"]
+    )
+    assert own["value"] == pytest.approx(1.03, abs=0.01)  # SSPG's best of 8 against the single
+    # the target 1.10×: 108 / 103 lies below it; a learner only (no target claim for SSPG)
+    assert set(_verdicts(records, f"{best8.replace('beats', 'reaches 1.10×')} by episode (")) == {
+        "refuted"
+    }
+    assert not [r for r in records if "SSPG, best of 8 symmetric starts reaches" in r["claim"]]
+    # the other way: best of 8 below SSPG's best of 8, and far above it
+    worse = check_claim(
+        "versus_sspg",
+        _decoded_rows(lambda m, d: {**table, ("pomo_residual", "symmetric"): 100.0}[(m, d)]),
+    )
+    assert _verdicts(worse, f"{best8} by episode in every setting") == ["refuted"]
+    assert _verdicts(worse, f"{POMO} beats SSPG episode by episode in every setting") == [
+        "confirmed"
+    ]
+    far = check_claim(
+        "versus_sspg",
+        _decoded_rows(lambda m, d: {**table, ("pomo_residual", "symmetric"): 125.0}[(m, d)]),
+    )
+    target = best8.replace("beats", "reaches 1.10×")
+    assert _verdicts(far, f"{target} by episode in every setting") == ["confirmed"]
+    top = next(r for r in far if r["claim"].startswith(f"[beyond the paper] {target} by episode ("))
+    assert top["detail"]["gap_closed"] == pytest.approx(1.0)  # it is the best known

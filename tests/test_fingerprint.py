@@ -74,6 +74,7 @@ def test_a_cell_depends_on_the_runner_the_world_and_its_own_method_only():
         "suite.methods.rw",
         "suite.methods.callbacks",
         "suite.methods.plugins",
+        "suite.methods.symmetry",  # the runner's: an evaluate cell may decode symmetric starts
     }
     ppo = set(fp.closure((fp.RUNNER, fp.method_module("ppo_residual"))))
     assert {"suite.methods.ppo", "suite.methods.sb3_common", "suite.vecenv"} <= ppo

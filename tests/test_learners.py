@@ -45,7 +45,14 @@ LEARNING = {
         "sspg",
         1.0,
     ),
+    # from a policy that starts near uniform (gain_scale 0.01: the gains barely in its logits;
+    # untrained 2.35, 0.29, 1.85), POMO's shared baseline over the 8 symmetric images alone
+    # trains it past SSPG (10.35 nats): 10,000 robot-steps gave 8.70, 9.85, 10.26 and 25,000
+    # gave 10.99, 10.82, 10.82 (seeds 0–2)
+    "pomo_residual": (LEARN_WORLD.replace(obs_mode="team_gains"), 25_000, "sspg", 1.0),
 }
+#: options a learning test trains with, where they differ from the learner's defaults
+LEARNING_OPTIONS = {"pomo_residual": {"gain_scale": 0.01}}
 
 
 def world_for(name: str, config: EnvConfig) -> EnvConfig:
@@ -94,7 +101,8 @@ def test_determinism_same_seed_identical_rows(name):
 @pytest.mark.parametrize("name", LEARNERS)
 def test_learns_by_the_measured_margin(name):
     world, timesteps, baseline, factor = LEARNING[name]
-    learner = METHODS[name].train(world, timesteps, seed=0)
+    options = LEARNING_OPTIONS.get(name)
+    learner = METHODS[name].train(world, timesteps, seed=0, hyperparameters=options)
     learned = _objective(evaluate(world, learner, episodes=10, seed=0))
     reference = _objective(evaluate(world, baseline, episodes=10, seed=0))
     if baseline == "rw":

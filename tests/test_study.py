@@ -737,3 +737,32 @@ def test_dry_run_scales_the_planner_rate_by_robots_moves_and_grid_cells(tmp_path
         "benchmark,height,width,n_robots,fast_per_s\nrollout_decisions,19,19,10,64\n"
     )
     assert load_rates(tmp_path).env_rate(large, "planner")[0] == pytest.approx(64)
+
+
+def test_two_learners_sharing_their_own_input_get_each_cell_once(tmp_path):
+    (tmp_path / "own.toml").write_text(
+        'kind = "evaluate"\ncheck = "versus_sspg"\n[world]\nheight = 6\nwidth = 6\n'
+        "[quick]\nseeds = 2\nepisodes = 1\nrobots = [2, 3]\nbudget = [3]\n"
+        'methods = ["sspg", "ppo_residual", "pomo_residual"]\n'
+        'inputs = { ppo_residual = ["team_gains"], pomo_residual = ["team_gains"] }\n'
+        'train_timesteps = 100\nsymmetric_decoding = ["sspg", "pomo_residual"]\n'
+    )
+    cells = expand(load_spec("own", tmp_path), quick=True)
+    keys = [cell_key(c) for c in cells]
+    assert len(keys) == len(set(keys)) == 3 * 2 * 2  # 3 methods × 2 team sizes × 2 seeds
+    decoded = {c["method"] for c in cells if c.get("decodings")}
+    assert decoded == {"sspg", "pomo_residual"}
+    assert all(c["decodings"] == ["single", "symmetric"] for c in cells if c.get("decodings"))
+    # a method outside the sweep, or a grid that is not square, is refused when the spec is read
+    for bad, message in (
+        ('symmetric_decoding = ["rollout"]', "symmetric_decoding must list methods of the sweep"),
+        ("width = 6", None),
+    ):
+        text = (tmp_path / "own.toml").read_text()
+        if message is None:
+            text, message = text.replace("width = 6", "width = 7"), "need a square grid"
+        else:
+            text = text.replace('symmetric_decoding = ["sspg", "pomo_residual"]', bad)
+        (tmp_path / "bad.toml").write_text(text)
+        with pytest.raises(ValueError, match=message):
+            load_spec("bad", tmp_path)

@@ -193,6 +193,21 @@ class VectorisedWorlds(WorldBatch):
             rng = self._rngs[w]
             assert rng is not None
             starts[w] = draw_starts(self.config, rng)
+        return self.reset_to(starts)
+
+    def reset_to(self, starts: np.ndarray) -> np.ndarray:
+        """Start every world's episode from the given start cells (E, n) (flat indices, robot
+        order; each world's on distinct cells), whatever the start rule; its observations."""
+        starts = np.asarray(starts, dtype=np.int64)
+        if starts.shape != (self.n_worlds, self.n_robots):
+            raise ValueError(
+                f"starts must be (n_worlds, n_robots) = ({self.n_worlds}, {self.n_robots}) flat "
+                f"cells, got shape {starts.shape}"
+            )
+        if starts.min() < 0 or starts.max() >= self.config.n_cells:
+            raise ValueError(f"starts must be cells in [0, {self.config.n_cells - 1}]")
+        if any(len(set(row)) != self.n_robots for row in starts.tolist()):
+            raise ValueError("starts: the robots of a world must start on distinct cells")
         self._starts = starts
         self._positions = np.stack(np.divmod(starts, self.config.width), axis=-1)
         self._state.reset(starts)

@@ -9,6 +9,7 @@ from suite.methods import (  # noqa: F401
     dqn,
     lawnmower,
     mf_lstm_dqn,
+    pomo,
     ppo,
     qrdqn,
     recurrent_ppo,

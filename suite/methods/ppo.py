@@ -6,7 +6,7 @@ admissible moves only (``suite.methods.masking``)."""
 from __future__ import annotations
 
 import copy
-from typing import Any
+from typing import Any, ClassVar
 
 import torch as th
 from stable_baselines3 import PPO
@@ -160,7 +160,7 @@ class PPOResidual(PPOLearner):
         "deterministic SSPG) and learn corrections; obs_mode team_gains or gains"
     )
     policy = GreedyResidualPolicy  # type: ignore[assignment]
-    obs_modes = ("team_gains", "gains")
+    obs_modes: ClassVar[tuple[str, ...] | None] = ("team_gains", "gains")
     hyperparameters = {**PPOLearner.hyperparameters, "gain_scale": 100.0}
     own_options = ("gain_scale",)
 

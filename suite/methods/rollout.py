@@ -199,3 +199,54 @@ class Rollout(Method):
             decided.append(int(cells[choice]))
             actions[agent] = int(moves[choice])
         return actions
+
+
+@register
+class BestKnownSearch(Method):
+    """The offline search that gives each episode its best known plan: the rollout planner
+    decoded from every image of the start cells (``suite.methods.symmetry``: the 8 symmetries of
+    the square, the 4 of a rectangle), the best plan kept; with ``robot_orders=2`` each image
+    also with the robots' order reversed. That is 8 rollouts an episode on a square grid (16 with
+    both orders), 8 times the rollout planner's budget, and it never earns less than the rollout
+    planner on the same start cells (image 0 is the rollout's own episode). Its rows carry its
+    time like any method's.
+
+    :param robot_orders: 1 (the robots in index order) or 2 (also reversed).
+    :param horizon: the rollout's ``horizon``. :param width: the rollout's ``width``.
+    """
+
+    name = "search"
+    display = "Search (best known)"
+    style = Style("#555555", "8", ":")  # dark grey, dotted: a reference line, not a competitor
+    beyond_paper = True
+    summary = (
+        "offline search for the best known plan: the rollout planner from each of the 8 symmetric "
+        "images of the start (optionally each robot order too), the best plan kept"
+    )
+
+    def __init__(
+        self,
+        config: EnvConfig,
+        robot_orders: int = 1,
+        horizon: int | None = None,
+        width: int | None = None,
+    ) -> None:
+        from suite.methods.symmetry import SymmetricDecoding
+
+        super().__init__(config)
+        if robot_orders not in (1, 2):
+            raise ValueError(f"robot_orders must be 1 or 2, got {robot_orders!r}")
+        inner = Rollout(config, horizon, width)
+        self._decoder = SymmetricDecoding(inner, n_orders=robot_orders, square=False)
+
+    @property
+    def scores(self) -> list[float]:
+        """The last episode's objective of every image (``SymmetricDecoding.scores``)."""
+        return self._decoder.scores
+
+    def reset(self, env: InfoSamplingEnv, rng: np.random.Generator) -> None:
+        super().reset(env, rng)
+        self._decoder.reset(env, rng)
+
+    def act(self, env: InfoSamplingEnv, observations: dict[str, np.ndarray]) -> dict[str, int]:
+        return self._decoder.act(env, observations)

@@ -218,7 +218,7 @@ class SB3Learner(Learner):
         entries). SB3 learners train ``budget`` in robot-steps."""
         params = cls._algorithm_kwargs(config, dict(params))
         own = {k: params.pop(k) for k in cls.own_options if k in params}
-        inner = MeanFieldVecEnv(config, n_worlds=n_worlds, meanfield=meanfield)
+        inner = cls._make_venv(config, n_worlds, meanfield)
         venv = VecMonitor(inner)
         venv.seed(seed)
         model = cls.algorithm(
@@ -242,6 +242,13 @@ class SB3Learner(Learner):
             progress_bar=progress_bar,
         )
         return model, keep.kept, extra
+
+    @classmethod
+    def _make_venv(
+        cls, config: EnvConfig, n_worlds: int, meanfield: MeanFieldConfig
+    ) -> MeanFieldVecEnv:
+        """The VecEnv the learner trains in (a hook for one that starts its worlds otherwise)."""
+        return MeanFieldVecEnv(config, n_worlds=n_worlds, meanfield=meanfield)
 
     @classmethod
     def _algorithm_kwargs(cls, config: EnvConfig, params: dict[str, Any]) -> dict[str, Any]:

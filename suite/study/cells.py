@@ -17,6 +17,7 @@ from suite.meanfield import MeanFieldConfig
 from suite.methods import METHODS, Budget, learner, make
 from suite.methods.base import exploration_rate
 from suite.methods.callbacks import EpisodeLog
+from suite.methods.symmetry import decoded
 from suite.schema import config_columns
 from suite.seeding import training_episode_seeds
 from suite.study.keys import cell_key
@@ -48,11 +49,24 @@ def run_cell(cell: dict[str, Any]) -> tuple[str, pd.DataFrame, float]:
 
 def _evaluate_cell(cell: dict[str, Any], config: EnvConfig) -> pd.DataFrame:
     method, seed, train = cell["method"], int(cell["seed"]), cell.get("train")
+    decodings = cell.get("decodings")  # None: the single decoding, rows without the column
+    episodes = int(cell["episodes"])
+
+    def played(acting: Any, extra: dict[str, Any], world: EnvConfig = config) -> pd.DataFrame:
+        """The evaluation rows of ``acting``, once per decoding of the cell."""
+        if decodings is None:
+            return evaluate(world, acting, episodes, seed, extra=extra)
+        frames = []
+        for decoding in decodings:
+            method_ = make(acting, world) if isinstance(acting, str) else acting
+            found = evaluate(world, decoded(method_, decoding), episodes, seed, extra=extra)
+            found["decoding"] = decoding
+            frames.append(found)
+        return pd.concat(frames, ignore_index=True)
+
     if not METHODS[method].learns:
         extra = {"train_episodes": None, "train_timesteps": None, "train_seconds": 0.0}
-        return _with_bounds(
-            evaluate(config, method, int(cell["episodes"]), seed, extra=extra), config
-        )
+        return _with_bounds(played(method, extra), config)
     assert train is not None
     cls = learner(method)
     budget = Budget.of({k: v for k, v in train.items() if k in ("episodes", "timesteps")})
@@ -81,13 +95,13 @@ def _evaluate_cell(cell: dict[str, Any], config: EnvConfig) -> pd.DataFrame:
     for mark in [*marks, None]:  # each kept stage, then the trained policy
         acting = policy if mark is None else policy.at_checkpoint(mark)
         extra = trained(budget.value if mark is None else mark)
-        frames.append(evaluate(config, acting, int(cell["episodes"]), seed, extra=extra))
+        frames.append(played(acting, extra))
     rows = _with_bounds(pd.concat(frames, ignore_index=True), config)
     moved = []
     for m in cell.get("transfer_to", []):  # the trained policy with other team sizes
         there = config.replace(n_robots=int(m))
         extra = {**trained(budget.value), "train_robots": config.n_robots}
-        found = evaluate(there, policy.moved_to(there), int(cell["episodes"]), seed, extra=extra)
+        found = played(policy.moved_to(there), extra, there)
         moved.append(_with_bounds(found, there))
     if moved:
         rows["train_robots"] = config.n_robots
@@ -115,6 +129,7 @@ def _with_bounds(rows: pd.DataFrame, config: EnvConfig) -> pd.DataFrame:
     values: list[float] = []
     world = bound_world(config)
     stage = ["train_episodes", "train_timesteps", "episode"]
+    stage += ["decoding"] if "decoding" in rows else []
     for _, team in rows.groupby(stage, sort=False, dropna=False):
         starts = tuple((int(r), int(c)) for r, c in (json.loads(p)[0] for p in team["path"]))
         values += [_bound(world, starts)] * len(team)

@@ -19,6 +19,9 @@ nearest the cell's (by grid cells and robots):
   is scaled from its bench world by robots × moves per robot × grid cells (a decision completes
   the episode for the whole team over the whole grid: 7.7, 36 and 156 s an episode at 19×19,
   25×25 and 32×32 with 7 robots, where the scaling predicts 39 and 172 s from the first);
+  A cell that also decodes the best of the 8 symmetric starts plays 8 more episodes for each;
+  the ``search`` method (8 rollouts an episode) is costed at an eighth of the rollout's rate
+  where the bench has no figure of its own;
 - the certified bound of every episode (``costs.csv``'s ``bound_seconds``, scaled by the square
   root of grid cells × team moves from the nearest bench world): once per world, seed and
   episode in each worker, since a worker keeps the bounds it computed and every method and input
@@ -45,6 +48,7 @@ from typing import Any
 
 from suite.env import EnvConfig
 from suite.methods import METHODS
+from suite.methods.symmetry import N_SYMMETRIES
 from suite.study.keys import cell_key
 from suite.study.runner import result_folder
 from suite.study.spec import StudySpec, expand
@@ -54,6 +58,9 @@ from suite.study.store import STALE, CellStore
 BENCH_DIR = Path(__file__).resolve().parents[1] / "data" / "bench"
 BENCH_FILES = ("learners.csv", "env.csv", "costs.csv")
 
+#: rollouts the ``search`` method plays an episode (the 8 symmetries), where the bench has no
+#: figure of its own
+SEARCH_IMAGES = N_SYMMETRIES
 #: a bench world: (height, width, robots, moves per robot)
 World = tuple[int, int, int, int]
 
@@ -119,6 +126,9 @@ class Rates:
     def eval_rate(self, method: str, config: EnvConfig) -> float | None:
         """Evaluation robot-steps per second of ``method`` in ``config``'s world: costs.csv's
         nearest world, else env.csv's rates (random rollout, SSPG or planner decisions)."""
+        if method == "search" and "search" not in self.evaluation:  # 16 rollouts an episode
+            rate = self.eval_rate("rollout", config)
+            return None if rate is None else rate / SEARCH_IMAGES
         worlds = self.evaluation.get(method, {})
         world = _nearest(list(worlds), config)
         if world is not None:
@@ -265,11 +275,12 @@ def cell_cost(cell: dict[str, Any], rates: Rates) -> CellCost:
             budget = int(train.get("episodes", train.get("timesteps", 0)))
             stages += sum(int(e) < budget for e in train.get("checkpoints", []))
         episodes = int(cell["episodes"])
+        stages *= _decodes(cell)
         evaluated.append((config, stages * episodes * per_episode))
         bounds += [(bound_world(config), int(cell["seed"]), e) for e in range(episodes)]
         for m in cell.get("transfer_to", []):  # the trained policy with other team sizes
             there = config.replace(n_robots=int(m))
-            evaluated.append((there, episodes * there.robot_steps_per_episode))
+            evaluated.append((there, _decodes(cell) * episodes * there.robot_steps_per_episode))
             bounds += [(bound_world(there), int(cell["seed"]), e) for e in range(episodes)]
         eval_steps = sum(steps for _, steps in evaluated)
     seconds, missing = 0.0, []
@@ -287,6 +298,12 @@ def cell_cost(cell: dict[str, Any], rates: Rates) -> CellCost:
             missing.append(f"{method} evaluation (costs.csv, env.csv)")
     seconds += rates.cell_overhead
     return CellCost(train_steps, eval_steps, None if missing else seconds, missing, bounds)
+
+
+def _decodes(cell: dict[str, Any]) -> int:
+    """Episodes played per evaluation episode: 1, plus the 8 images where the cell also decodes
+    the best of the symmetric starts."""
+    return sum(N_SYMMETRIES if d == "symmetric" else 1 for d in cell.get("decodings") or [""])
 
 
 def _imitation_episodes(options: dict[str, Any] | None) -> int:

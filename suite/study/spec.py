@@ -33,6 +33,7 @@ from suite.env.inputs import obs_modes
 from suite.meanfield import MeanFieldConfig
 from suite.methods import METHODS, learner
 from suite.methods.base import PAPER_METHOD
+from suite.methods.symmetry import DECODINGS
 from suite.study.keys import cell_key
 
 if sys.version_info >= (3, 11):
@@ -119,6 +120,11 @@ class Scale:
         "rules",
         ("random",),
     )
+    symmetric_decoding: tuple[str, ...] = _axis(
+        "methods of the sweep an evaluate cell also decodes as the best plan of the 8 symmetric "
+        "images of each start (``suite.methods.symmetry``), beside the episode as played",
+        "methods",
+    )
     transfer_from: tuple[int, ...] = _axis(
         "robot counts of the sweep whose learners are also evaluated with every other count",
         "counts",
@@ -187,6 +193,20 @@ class Scale:
                 )
             if self.stages:
                 raise ValueError(f"{where} give stages or checkpoint_timesteps, not both")
+        if self.symmetric_decoding:
+            outside = [m for m in self.symmetric_decoding if m not in self.methods]
+            if outside:
+                raise ValueError(
+                    f"{where} symmetric_decoding must list methods of the sweep "
+                    f"{list(self.methods)}, got {outside}"
+                )
+            height = world.get("height", EnvConfig().height)
+            width = world.get("width", EnvConfig().width)
+            if (self.lengthscale or not self.grid) and height != width:  # grid sweeps are square
+                raise ValueError(
+                    f"{where} symmetric_decoding: the 8 symmetric starts need a square grid, the "
+                    f"world is {height}×{width}"
+                )
         if self.stages and not any(METHODS[m].learns for m in self.methods):
             raise ValueError(
                 f"{where} stages (checkpoints of each learner's training run) need a learner "
@@ -397,7 +417,15 @@ class StudySpec:
             same = budget and scale.checkpoint_timesteps and scale.train_timesteps
             after = f" after {scale.train_timesteps:,} robot-steps each" if same else ""
             judged = f"learners act greedily with their trained policy{after} (no best-of-N)"
-        return "; ".join(p for p in (where, judged, count) if p)
+        decoded = ""
+        if self.kind == "evaluate" and scale.symmetric_decoding:
+            names = ", ".join(METHODS[m].display for m in scale.symmetric_decoding)
+            decoded = (
+                f"{names} also as the best plan of the 8 symmetric images of each start, each "
+                "against SSPG decoded alike"
+            )
+            judged = judged.replace(" (no best-of-N)", "")
+        return "; ".join(p for p in (where, judged, decoded, count) if p)
 
     def warnings(self, quick: bool, seeds: int | None = None) -> list[str]:
         """What a reader of this run's numbers must be told (fewer than 5 seeds at paper scale)."""
@@ -718,7 +746,8 @@ def expand(spec: StudySpec, quick: bool, seeds: int | None = None) -> list[dict[
     n_seeds = seeds if seeds is not None else scale.seeds
     require_int("seeds", n_seeds, 1)
     swept = list(scale.inputs_swept(spec.world))  # every learner's inputs, but those with their own
-    modes = swept + [m for own in scale.inputs.values() for m in own if m not in swept]
+    # every input once, though two learners share their own (PPO- and POMO-residual's)
+    modes = list(dict.fromkeys(swept + [m for own in scale.inputs.values() for m in own]))
     cells = []
     for variation in _variations(spec, scale):
         base = {**spec.world, **variation}
@@ -762,6 +791,8 @@ def _cells_of(
         if learns and config.obs_mode not in scale.inputs.get(method, swept):
             continue  # an input of another learner's own ``inputs``
         cell = base | {"method": method, "episodes": scale.episodes}
+        if method in scale.symmetric_decoding:  # a cell decoded once keeps its key
+            cell["decodings"] = list(DECODINGS)
         cell["train"] = _training(scale, method) if learns else None
         if learns:
             hyper = resolved_hyperparameters(spec, method)

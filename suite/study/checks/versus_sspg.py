@@ -6,8 +6,19 @@ to be divided by. For each method × input × scenario × robot count the claim 
 is judged on the mean over seeds of each seed's mean per-episode ratio method / SSPG, with its
 95% Hall t-interval (coverage checked in ``tests/test_stats.py``), against 1; its detail gives
 the IQM of all episodes' ratios, the worst episode, each method's mean objective and the share of
-the certified bound each reaches (``optimality_ratio``). Then "in every setting". The report's
-tables give the same per setting.
+the certified bound each reaches (``optimality_ratio``). Then "in every setting"; a learner is
+also judged against the target of 1.10× SSPG.
+
+**Decodings.** Where a study decodes every method also as the best of the 8 symmetric images of
+each start (``decodings``, ``suite.methods.symmetry``), a method so decoded is divided by SSPG so
+decoded, so that a margin is what the method learned, not what the selection added; SSPG's own
+best of 8 is divided by the single SSPG.
+
+**The gap closed.** Each episode's best known objective is the best any row of the study reached
+on it (the ``search`` method's, the rollout from the 8 symmetric images, among them). A method closes the share
+Σ (method − SSPG) / Σ (best known − SSPG) of SSPG's gap over a seed's episodes (the plain SSPG);
+the table gives its mean over seeds with the interval, beside the ratio, the share of the
+certified bound and the seconds each episode takes to decide.
 """
 
 from __future__ import annotations
@@ -22,7 +33,8 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from suite.aggregate import scenarios  # noqa: E402
-from suite.labels import REFERENCE, input_modes, label_of, labels, learns, style_of  # noqa: E402
+from suite.labels import REFERENCE, label_of, labels, learns, style_of  # noqa: E402
+from suite.methods.symmetry import DECODING_LABEL  # noqa: E402
 from suite.stats import CI_LABEL, iqm, mean_ci, verdict_of  # noqa: E402
 from suite.study.checks.registry import Check, register_check  # noqa: E402
 from suite.study.claims import BEYOND_PREFIX, everywhere, record  # noqa: E402
@@ -31,40 +43,76 @@ from suite.style import point_kwargs  # noqa: E402
 
 #: what identifies one episode: the same for every method of a study
 EPISODE = ["scenario", "n_robots", "seed", "episode"]
+#: the learners' target against SSPG (issue 31): 1.10× its objective, episode by episode
+TARGET = 1.10
 
 
 def episode_ratios(rows: pd.DataFrame) -> pd.DataFrame:
-    """One row per method × input × episode: its objective, SSPG's on the same episode, their
-    ratio, and each one's share of the episode's certified bound."""
+    """One row per method × input × decoding × episode: its objective; SSPG's on the same
+    episode decoded alike (``objective_base``: the single SSPG for SSPG's own best of 8) and
+    their ratio; the plain SSPG's (``objective_sspg``); the episode's best known objective, the
+    best any row of the study reached on it (the ``search`` method's among them), and the share
+    of SSPG's gap to it the method closes; each one's share of the certified bound; its
+    seconds."""
     rows = rows.assign(scenario=scenarios(rows), label=labels(rows))
+    rows["decoding"] = rows["decoding"].fillna("single") if "decoding" in rows else "single"
     agg = {"objective": ("objective", "first")}
     if "optimality_ratio" in rows:
         agg["optimality_ratio"] = ("optimality_ratio", "first")
+    if "episode_seconds" in rows:
+        agg["seconds"] = ("episode_seconds", "first")
     teams = (
-        rows.groupby(["method", "label", "obs_mode", *EPISODE], dropna=False)
+        rows.groupby(["method", "label", "obs_mode", "decoding", *EPISODE], dropna=False)
         .agg(**agg)
         .reset_index()
     )
     teams.loc[~teams["method"].map(learns), "obs_mode"] = None
-    base = teams[teams["method"] == REFERENCE].set_index(EPISODE)
-    others = teams[teams["method"] != REFERENCE].copy()
-    if base.empty or others.empty:
+    teams["best_known"] = teams.groupby(EPISODE)["objective"].transform("max")
+    reference = teams[teams["method"] == REFERENCE]
+    single = reference[reference["decoding"] == "single"]
+    plain = (teams["method"] == REFERENCE) & (teams["decoding"] == "single")
+    others = teams[~plain].copy()
+    if single.empty or others.empty:
         return others.iloc[0:0]
-    joined = others.join(base[list(agg)].add_suffix("_sspg"), on=EPISODE)
-    joined = joined.dropna(subset=["objective_sspg"])
-    joined["ratio"] = joined["objective"] / joined["objective_sspg"]
+    values = [k for k in agg if k != "seconds"]
+    joined = others.join(single.set_index(EPISODE)[values].add_suffix("_sspg"), on=EPISODE)
+    same = reference.set_index([*EPISODE, "decoding"])["objective"].rename("objective_base")
+    joined = joined.join(same, on=[*EPISODE, "decoding"])
+    own = joined["method"] == REFERENCE  # SSPG's best of 8 against the single SSPG
+    joined.loc[own, "objective_base"] = joined.loc[own, "objective_sspg"]
+    joined["baseline"] = np.where(
+        own | (joined["decoding"] == "single"),
+        BASELINE,
+        joined["decoding"].map(lambda d: f"{label_of(REFERENCE)}, {DECODING_LABEL.get(d, d)}"),
+    )
+    joined = joined.dropna(subset=["objective_sspg", "objective_base"])
+    joined["ratio"] = joined["objective"] / joined["objective_base"]
+    joined["gain"] = joined["objective"] - joined["objective_sspg"]
+    joined["gap"] = joined["best_known"] - joined["objective_sspg"]
     return joined
 
 
+def gap_closed(group: pd.DataFrame) -> np.ndarray:
+    """Each seed's share of the gap from SSPG to the best known plan that a method closes over
+    its episodes, Σ (method − SSPG) / Σ (best known − SSPG) (NaN where SSPG is the best known on
+    every episode of a seed)."""
+    sums = group.groupby("seed")[["gain", "gap"]].sum()
+    return (sums["gain"] / sums["gap"].where(sums["gap"] > 0)).to_numpy()
+
+
 def setting_table(ratios: pd.DataFrame) -> pd.DataFrame:
-    """Per method × input × scenario × robots: the mean over seeds of each seed's mean ratio with
-    its Hall interval, the IQM of all episodes' ratios, the worst episode, the mean objectives
-    and the shares of the bound."""
+    """Per label × scenario × robots: the mean over seeds of each seed's mean ratio with its Hall
+    interval, the IQM of all episodes' ratios, the worst episode, the mean objectives, the gap
+    closed (mean over seeds, with its interval), the shares of the bound and the seconds an
+    episode takes to decide."""
     out = []
-    keys = ["label", "method", "obs_mode", "scenario", "n_robots"]
+    keys = ["label", "method", "obs_mode", "decoding", "baseline", "scenario", "n_robots"]
     for key, group in ratios.groupby(keys, dropna=False, sort=False):
         per_seed = group.groupby("seed")["ratio"].mean().to_numpy()
         point, low, high = mean_ci(per_seed)
+        closed = gap_closed(group)
+        closed = closed[np.isfinite(closed)]
+        gap, gap_low, gap_high = mean_ci(closed) if len(closed) else (np.nan,) * 3
         entry = dict(zip(keys, key))
         entry.update(
             ratio=point,
@@ -73,10 +121,16 @@ def setting_table(ratios: pd.DataFrame) -> pd.DataFrame:
             iqm_ratio=iqm(group["ratio"].to_numpy()),
             worst_episode=float(group["ratio"].min()),
             objective=float(group["objective"].mean()),
-            objective_sspg=float(group["objective_sspg"].mean()),
+            objective_sspg=float(group["objective_base"].mean()),
+            best_known=float(group["best_known"].mean()),
+            gap_closed=gap,
+            gap_low=gap_low,
+            gap_high=gap_high,
             seeds=len(per_seed),
             episodes=len(group),
         )
+        if "seconds" in group:
+            entry["seconds"] = float(group["seconds"].mean())
         if "optimality_ratio" in group:
             entry["bound_share"] = float(group["optimality_ratio"].mean())
             entry["bound_share_sspg"] = float(group["optimality_ratio_sspg"].mean())
@@ -86,18 +140,23 @@ def setting_table(ratios: pd.DataFrame) -> pd.DataFrame:
 
 # ------------------------------------------------------------------------------ claims
 def claims(rows: pd.DataFrame) -> list[dict[str, Any]]:
+    """Per label (method × input × decoding): "beats SSPG episode by episode" in each setting and
+    in every setting, SSPG decoded alike; for a learner also the target, 1.10× SSPG's."""
     table = setting_table(episode_ratios(rows))
     out: list[dict[str, Any]] = []
-    for method in dict.fromkeys(table["method"]) if len(table) else []:
-        present = table[table["method"] == method]
-        modes: list[Any] = list(input_modes(present)) if learns(method) else [None]
-        for mode in modes:
-            mine = present if mode is None else present[present["obs_mode"] == mode]
-            label = label_of(method, mode)
+    for label in dict.fromkeys(table["label"]) if len(table) else []:
+        mine = table[table["label"] == label].sort_values(["scenario", "n_robots"])
+        first = mine.iloc[0]
+        mode = None if pd.isna(first["obs_mode"]) else first["obs_mode"]
+        base = first["baseline"]
+        targets = [1.0, TARGET] if learns(first["method"]) else [1.0]
+        for threshold in targets:
+            verb = "beats" if threshold == 1.0 else f"reaches {threshold:.2f}×"
             settings = []
-            for r in mine.sort_values(["scenario", "n_robots"]).itertuples():
+            for r in mine.itertuples():
                 detail = {
                     "input": mode,
+                    "decoding": r.decoding,
                     "scenario": r.scenario,
                     "n_robots": int(r.n_robots),
                     "seeds": int(r.seeds),
@@ -109,32 +168,36 @@ def claims(rows: pd.DataFrame) -> list[dict[str, Any]]:
                     "worst_episode_ratio": r.worst_episode,
                     "method": r.objective,
                     "baseline": r.objective_sspg,
+                    "best_known": r.best_known,
+                    "gap_closed": r.gap_closed,
+                    "gap_closed_ci": [r.gap_low, r.gap_high],
                 }
+                if "seconds" in mine:
+                    detail["seconds_per_episode"] = r.seconds
                 if "bound_share" in mine:
                     detail |= {"bound_share": r.bound_share, "bound_share_sspg": r.bound_share_sspg}
                 settings.append(
                     record(
-                        f"{BEYOND_PREFIX}{label} beats {BASELINE} episode by episode "
+                        f"{BEYOND_PREFIX}{label} {verb} {base} episode by episode "
                         f"({r.scenario}, {int(r.n_robots)} robots)",
                         f"mean over seeds of each seed's mean per-episode ratio {label} / "
-                        f"{BASELINE} (the same episodes)",
+                        f"{base} (the same episodes)",
                         r.ratio,
-                        1.0,
-                        verdict_of(r.ci_low, r.ci_high, 1.0),
+                        threshold,
+                        verdict_of(r.ci_low, r.ci_high, threshold),
                         **detail,
                     )
                 )
             out += settings
-            if settings:
-                out.append(
-                    everywhere(
-                        f"{BEYOND_PREFIX}{label} beats {BASELINE} episode by episode in every "
-                        "setting",
-                        "settings (scenario × robots) where the ratio's interval lies above 1",
-                        [s["verdict"] for s in settings],
-                        input=mode,
-                    )
+            out.append(
+                everywhere(
+                    f"{BEYOND_PREFIX}{label} {verb} {base} episode by episode in every setting",
+                    f"settings (scenario × robots) where the ratio's interval lies above "
+                    f"{threshold:g}",
+                    [s["verdict"] for s in settings],
+                    input=mode,
                 )
+            )
     return out
 
 
@@ -188,7 +251,8 @@ def figures(rows: pd.DataFrame) -> Drawn:
 
 def tables(rows: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
     """Per setting, shown to 3 significant figures: the ratio with its interval, the IQM of the
-    episodes' ratios, the worst episode, the objectives and the shares of the bound."""
+    episodes' ratios, the worst episode, the objectives, the best known and the gap closed, the
+    shares of the bound and the seconds per episode."""
     from suite.study.tables import number
 
     table = setting_table(episode_ratios(rows))
@@ -197,14 +261,20 @@ def tables(rows: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
             "method": table["label"],
             "scenario": table["scenario"],
             "robots": table["n_robots"].astype(int),
-            "× SSPG, seed mean [95% interval]": [
+            "against": table["baseline"],
+            "× it, seed mean [95% interval]": [
                 f"{number(r)} [{number(lo)}, {number(hi)}]"
                 for r, lo, hi in zip(table["ratio"], table["ci_low"], table["ci_high"])
             ],
             "IQM of episodes": table["iqm_ratio"].map(number),
             "worst episode": table["worst_episode"].map(number),
             "objective (nats)": table["objective"].map(number),
-            "SSPG's": table["objective_sspg"].map(number),
+            "its objective": table["objective_sspg"].map(number),
+            "best known": table["best_known"].map(number),
+            "gap to best known closed [95% interval]": [
+                "—" if not np.isfinite(g) else f"{number(g)} [{number(lo)}, {number(hi)}]"
+                for g, lo, hi in zip(table["gap_closed"], table["gap_low"], table["gap_high"])
+            ],
             "seeds × episodes": [
                 f"{s} × {e // s}" for s, e in zip(table["seeds"], table["episodes"])
             ],
@@ -213,7 +283,15 @@ def tables(rows: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
     if "bound_share" in table:
         shown["share of the bound"] = table["bound_share"].map(number)
         shown["SSPG's share"] = table["bound_share_sspg"].map(number)
-    return [("Each method against SSPG on the same episodes", shown)]
+    if "seconds" in table:
+        shown["seconds per episode"] = table["seconds"].map(number)
+    return [
+        (
+            "Each method against SSPG on the same episodes (decoded alike), and the share of the "
+            "gap from SSPG to the episode's best known plan it closes",
+            shown,
+        )
+    ]
 
 
 CHECK = register_check(

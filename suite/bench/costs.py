@@ -104,7 +104,7 @@ def eval_rows(quick: bool) -> list[dict]:
             cls = METHODS[name]
             world = config if cls.obs_modes is None else config.replace(obs_mode=cls.obs_modes[0])
             method = _trained(name, world, quick)
-            episodes = 1 if quick or name == "rollout" else 4
+            episodes = 1 if quick or name in ("rollout", "search") else 4  # the planners: slow
             start = time.perf_counter()
             evaluate(world, method, episodes, seed=1)
             seconds = time.perf_counter() - start

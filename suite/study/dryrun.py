@@ -133,7 +133,8 @@ class Rates:
         world = _nearest(list(worlds), config)
         if world is not None:
             rate = worlds[world]
-            return rate * _planner_scale(world, config) if method == "rollout" else rate
+            planner = method in ("rollout", "search")  # both complete episodes over the grid
+            return rate * _planner_scale(world, config) if planner else rate
         what = {"sspg": "sspg", "rollout": "planner"}.get(method, "rollout")
         found = self.env_rate(config, what)
         return found[0] if found is not None else None

@@ -145,8 +145,8 @@ def style_of(label: str) -> Style:
     """The style of a label of ``labels``: its method's look with its input's; a checkpoint
     ("… after 400 episodes") or a variant ("…, no mean action") keeps its learner's. A label no
     method or input declares gets a stable fallback. A label decoded as the best of the
-    symmetric starts keeps its method's colour and marker, half-filled and dotted, so that it
-    stands beside the single decoding."""
+    symmetric starts keeps its method's colour and fill, with a star for a marker and a dotted
+    line, so that it stands out beside the single decoding."""
     styles = _styles()
     base = label
     while base not in styles:
@@ -155,7 +155,7 @@ def style_of(label: str) -> Style:
             return fallback_style(label)
         base = stripped
     if any(f", {words}" in label for words in DECODING_LABEL.values()):
-        return dataclasses.replace(styles[base], fill="left", linestyle=(0, (1, 1.5)))
+        return dataclasses.replace(styles[base], marker="*", linestyle=(0, (1, 1.5)))
     return styles[base]
 
 

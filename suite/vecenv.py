@@ -78,8 +78,13 @@ class MeanFieldVecEnv(VecEnv):
         self._reset_options()
         return self._batch_obs()
 
+    def _start_worlds(self, seeds: list[int | None]) -> np.ndarray:
+        """Start every world's episode (a hook for a VecEnv that places its starts); the
+        worlds' observations."""
+        return self.batch.reset(seeds)
+
     def _reset_worlds(self, seeds: list[int | None]) -> None:
-        self._obs = self.batch.reset(seeds)
+        self._obs = self._start_worlds(seeds)
         self._previous = None
         for j, info in enumerate(self._cell_infos()):
             self.reset_infos[j] = info

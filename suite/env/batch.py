@@ -184,6 +184,11 @@ class VectorisedWorlds(WorldBatch):
         self._views = [WorldView(self, w) for w in range(self.n_worlds)]
 
     def reset(self, seeds: Sequence[int | None]) -> np.ndarray:
+        return self.reset_to(self.draw_starts(seeds))
+
+    def draw_starts(self, seeds: Sequence[int | None]) -> np.ndarray:
+        """(E, n) each world's next start cells, drawn from its generator (reseeded where
+        ``seeds`` gives a seed) exactly as ``reset`` draws them; nothing else changes."""
         starts = np.empty((self.n_worlds, self.n_robots), dtype=np.int64)
         for w, seed in enumerate(seeds):  # the same draws as InfoSamplingEnv.reset
             if seed is not None:
@@ -193,7 +198,7 @@ class VectorisedWorlds(WorldBatch):
             rng = self._rngs[w]
             assert rng is not None
             starts[w] = draw_starts(self.config, rng)
-        return self.reset_to(starts)
+        return starts
 
     def reset_to(self, starts: np.ndarray) -> np.ndarray:
         """Start every world's episode from the given start cells (E, n) (flat indices, robot

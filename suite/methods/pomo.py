@@ -57,19 +57,16 @@ class SymmetricStartsVecEnv(MeanFieldVecEnv):
             )
         super().__init__(config, n_worlds=n_worlds, meanfield=meanfield, vectorised=True)
 
-    def _reset_worlds(self, seeds: list[int | None]) -> None:
+    def _start_worlds(self, seeds: list[int | None]) -> np.ndarray:
         assert isinstance(self.batch, VectorisedWorlds)  # made vectorised in __init__
-        self.batch.reset(seeds)
+        drawn = self.batch.draw_starts(seeds)
         side = self.config.width
         starts = []
-        for w in range(0, self.n_worlds, N_SYMMETRIES):
-            leader = self.batch.start_cells(w)
+        for leader in drawn[::N_SYMMETRIES]:
+            cells = [divmod(int(c), side) for c in leader]
             for g in range(N_SYMMETRIES):
-                starts.append([r * side + c for r, c in image_starts(leader, g, False, side, side)])
-        self._obs = self.batch.reset_to(np.array(starts))
-        self._previous = None
-        for j, info in enumerate(self._cell_infos()):
-            self.reset_infos[j] = info
+                starts.append([r * side + c for r, c in image_starts(cells, g, False, side)])
+        return self.batch.reset_to(np.array(starts))
 
 
 class SymmetricPPO(PPO):
@@ -79,11 +76,20 @@ class SymmetricPPO(PPO):
 
     :param credit: ``"robot"`` (the default: a move is credited with the rewards from it on) or
         ``"timestep"`` (with every reward of its timestep on).
+    :param minibatches: gradient steps per epoch: the rollout (``n_steps`` × the VecEnv's
+        sub-envs robot-steps) in this many parts (SB3's ``batch_size``, set from it).
     """
 
-    def __init__(self, *args: Any, credit: str = "robot", **kwargs: Any) -> None:
+    def __init__(
+        self, *args: Any, credit: str = "robot", minibatches: int = 8, **kwargs: Any
+    ) -> None:
         if credit not in CREDITS:
             raise ValueError(f"credit must be one of {list(CREDITS)}, got {credit!r}")
+        if isinstance(minibatches, bool) or not isinstance(minibatches, int) or minibatches < 1:
+            raise ValueError(f"minibatches must be an integer ≥ 1, got {minibatches!r}")
+        env = kwargs.get("env", args[1] if len(args) > 1 else None)
+        if env is not None and "n_steps" in kwargs:  # None: SB3's load, which restores it
+            kwargs["batch_size"] = -(-kwargs["n_steps"] * env.num_envs // minibatches)
         self.credit = credit
         super().__init__(*args, **kwargs)
 
@@ -152,9 +158,4 @@ class POMOResidual(PPOResidual):
     def _algorithm_kwargs(cls, config: EnvConfig, params: dict[str, Any]) -> dict[str, Any]:
         params = copy.deepcopy(super()._algorithm_kwargs(config, params))
         params["n_steps"] = config.budget_moves  # one rollout: one whole episode of every world
-        parts = params.pop("minibatches")
-        if isinstance(parts, bool) or not isinstance(parts, int) or parts < 1:
-            raise ValueError(f"minibatches must be an integer ≥ 1, got {parts!r}")
-        rollout = cls.n_worlds * config.robot_steps_per_episode
-        params["batch_size"] = -(-rollout // parts)
         return params

@@ -47,6 +47,7 @@ from suite.env.rules import move_targets
 from suite.gp.batched import BatchedInformationState, BatchedPlan, PlanStart
 from suite.looks import Style
 from suite.methods.base import Method, register
+from suite.methods.symmetry import SymmetricDecoding
 
 
 def greedy_step(
@@ -231,18 +232,11 @@ class BestKnownSearch(Method):
         horizon: int | None = None,
         width: int | None = None,
     ) -> None:
-        from suite.methods.symmetry import SymmetricDecoding
-
         super().__init__(config)
         if robot_orders not in (1, 2):
             raise ValueError(f"robot_orders must be 1 or 2, got {robot_orders!r}")
         inner = Rollout(config, horizon, width)
         self._decoder = SymmetricDecoding(inner, n_orders=robot_orders, square=False)
-
-    @property
-    def scores(self) -> list[float]:
-        """The last episode's objective of every image (``SymmetricDecoding.scores``)."""
-        return self._decoder.scores
 
     def reset(self, env: InfoSamplingEnv, rng: np.random.Generator) -> None:
         super().reset(env, rng)

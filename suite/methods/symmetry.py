@@ -92,13 +92,18 @@ def images(symmetries: tuple[int, ...], n_orders: int = 1) -> list[tuple[int, bo
     return [(g, rev) for rev in (False, True)[:n_orders] for g in symmetries]
 
 
+def robot_order(n: int, reverse: bool) -> list[int]:
+    """Which robot of the episode each robot of an image is: robot j of the image is robot
+    ``robot_order(n, reverse)[j]``."""
+    return list(range(n))[:: -1 if reverse else 1]
+
+
 def image_starts(
     starts: list[tuple[int, int]], g: int, reverse: bool, height: int, width: int | None = None
 ) -> list[tuple[int, int]]:
     """The start cells of an image: robot j of the image starts where robot ``order[j]`` of the
     episode starts, mapped by ``g`` (order: reversed or not)."""
-    order = list(range(len(starts)))[:: -1 if reverse else 1]
-    return [map_cell(starts[k], g, height, width) for k in order]
+    return [map_cell(starts[k], g, height, width) for k in robot_order(len(starts), reverse)]
 
 
 class SymmetricDecoding:
@@ -160,7 +165,7 @@ class SymmetricDecoding:
         _, self.chosen, moves = best
         g, reverse = self.images[self.chosen]
         back = move_permutation(inverse(g))
-        order = list(range(n))[:: -1 if reverse else 1]  # image robot j is episode robot order[j]
+        order = robot_order(n, reverse)
         self._plan = []
         for step in moves:
             team = [0] * n

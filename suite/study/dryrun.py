@@ -304,7 +304,8 @@ def cell_cost(cell: dict[str, Any], rates: Rates) -> CellCost:
 def _decodes(cell: dict[str, Any]) -> int:
     """Episodes played per evaluation episode: 1, plus the 8 images where the cell also decodes
     the best of the symmetric starts."""
-    return sum(N_SYMMETRIES if d == "symmetric" else 1 for d in cell.get("decodings") or [""])
+    decodings = cell.get("decodings") or ["single"]
+    return sum(N_SYMMETRIES if d == "symmetric" else 1 for d in decodings)
 
 
 def _imitation_episodes(options: dict[str, Any] | None) -> int:

@@ -144,6 +144,30 @@ class MeanFieldVecEnv(VecEnv):
         self._actions = None
         return obs_out, rewards.reshape(-1).astype(np.float32), np.full(e * n, done), infos
 
+    def take(self, worlds: Sequence[int] | np.ndarray) -> MeanFieldVecEnv:
+        """A new VecEnv whose world j is a copy of this one's world ``worlds[j]`` in the middle of
+        its episode, with the same observations and mean actions (``VectorisedWorlds.take``):
+        the copies a planner completes the episode in, move by candidate move. Needs the
+        vectorised batch; this VecEnv is unchanged."""
+        if not self.batch.vectorised:
+            raise ValueError(
+                "take needs the vectorised batch (a dense grid, reward mi_gain or eq4)"
+            )
+        if self._actions is not None:
+            raise ValueError("take: a step is pending (step_async without step_wait)")
+        worlds = np.asarray(worlds, dtype=np.intp)
+        batch = self.batch.take(worlds)  # type: ignore[attr-defined]  # checks the indices
+        new = object.__new__(type(self))
+        new.__dict__.update(self.__dict__)
+        new.batch, new.worlds, new.n_worlds = batch, batch.views(), len(worlds)
+        new._obs = self._obs[worlds]
+        new._previous = None if self._previous is None else self._previous[worlds]
+        new.num_envs = new.n_worlds * self.n_robots
+        new.reset_infos = [{} for _ in range(new.num_envs)]
+        new._seeds = [None] * new.num_envs
+        new._options = [{} for _ in range(new.num_envs)]
+        return new
+
     def close(self) -> None:
         for world in self.worlds:
             world.close()

@@ -50,9 +50,13 @@ LEARNING = {
     # trains it past SSPG (10.35 nats): 10,000 robot-steps gave 8.70, 9.85, 10.26 and 25,000
     # gave 10.99, 10.82, 10.82 (seeds 0–2)
     "pomo_residual": (LEARN_WORLD.replace(obs_mode="team_gains"), 25_000, "sspg", 1.0),
+    # policy iteration over the full-horizon rollout passes the rollout planner it starts as
+    # (11.25 nats; SSPG 10.35): 512 robot-steps (3 rounds of 16 episodes) gave 11.60, 11.25,
+    # 11.60 (seeds 0–2); with the default 2-timestep completions 9.62, 11.35, 11.35
+    "distilled_rollout": (LEARN_WORLD.replace(obs_mode="team_gains"), 512, "rollout", 1.0),
 }
 #: options a learning test trains with, where they differ from the learner's defaults
-LEARNING_OPTIONS = {"pomo_residual": {"gain_scale": 0.01}}
+LEARNING_OPTIONS = {"pomo_residual": {"gain_scale": 0.01}, "distilled_rollout": {"horizon": None}}
 
 
 def world_for(name: str, config: EnvConfig) -> EnvConfig:

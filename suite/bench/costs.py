@@ -90,7 +90,7 @@ def _trained(name: str, config: EnvConfig, quick: bool):
     cls = learner_class(name)
     world = config if cls.obs_modes is None else config.replace(obs_mode=cls.obs_modes[0])
     budget = Budget(episodes=2) if cls.trains_in == "episodes" else Budget(robot_steps=256)
-    params = {}
+    params = dict(getattr(cls, "bench_options", {}))  # a learner's options for a short run
     if "imitation" in cls.hyperparameters:  # a warm start's demonstrations do not change its speed
         params["imitation"] = {**cls.hyperparameters["imitation"], "episodes": 4, "epochs": 1}
     return cls.train(world, budget, seed=0, hyperparameters=params)
@@ -140,14 +140,17 @@ def _train_rows(config: EnvConfig, quick: bool) -> list[dict]:
         cls = learner_class(name)
         world = config if cls.obs_modes is None else config.replace(obs_mode=cls.obs_modes[0])
         per_episode = world.robot_steps_per_episode
-        if cls.trains_in == "episodes":
+        if hasattr(cls, "bench_budgets"):  # a learner whose every episode is slow
+            budgets = [Budget(episodes=e) for e in cls.bench_budgets]
+        elif cls.trains_in == "episodes":
             budgets = [Budget(episodes=e) for e in ((4, 8) if quick else (20, 80))]
         else:
             budgets = [Budget(robot_steps=s) for s in ((512, 1024) if quick else (2000, 8000))]
+        options = getattr(cls, "bench_options", None)
         points = []
         for budget in budgets:
             start = time.perf_counter()
-            learner = cls.train(world, budget, seed=0)
+            learner = cls.train(world, budget, seed=0, hyperparameters=options)
             seconds = time.perf_counter() - start
             done = int(learner.info.get("timesteps", budget.to_robot_steps(world)))
             points.append((done, seconds))

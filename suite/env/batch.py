@@ -324,6 +324,28 @@ class VectorisedWorlds(WorldBatch):
             gains = team_gain_features(*self._team_gains(), self._gain_scale)
         return observations(cfg, self._positions, self._timestep, std, visited, gains)
 
+    def take(self, worlds: Sequence[int] | np.ndarray) -> VectorisedWorlds:
+        """A new batch whose world j is a copy of this batch's world ``worlds[j]`` in the middle
+        of its episode (GP state, positions, paths, returns; a world may be taken several times),
+        to be stepped on from there; this batch is unchanged. A copy's next ``reset`` draws from
+        a fresh generator."""
+        worlds = np.asarray(worlds, dtype=np.intp)
+        if worlds.ndim != 1 or len(worlds) == 0:
+            raise ValueError(f"worlds must be a non-empty list of world indices, got {worlds!r}")
+        if worlds.min() < 0 or worlds.max() >= self.n_worlds:
+            raise ValueError(f"worlds must be indices in [0, {self.n_worlds - 1}]")
+        new = object.__new__(VectorisedWorlds)
+        new.__dict__.update(self.__dict__)
+        new.n_worlds = len(worlds)
+        new._rngs = [None] * new.n_worlds
+        new._state = self._state.take(worlds)
+        new._paths = self._paths[worlds]
+        new._positions = self._positions[worlds]
+        new._returns = self._returns[worlds]
+        new._starts = self._starts[worlds]
+        new._views = [WorldView(new, w) for w in range(new.n_worlds)]
+        return new
+
     @property
     def positions(self) -> np.ndarray:
         return self._positions.copy()

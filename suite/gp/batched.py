@@ -102,6 +102,19 @@ class BatchedConditioner:
         self.diag[self.conditioned] = 0.0
         return np.where(fresh, values, 1.0)
 
+    def take(self, worlds: np.ndarray) -> BatchedConditioner:
+        """A new conditioner whose world j is a copy of this one's world ``worlds[j]`` (a world
+        may be taken several times), conditioned on the same cells; this one is unchanged."""
+        worlds = np.asarray(worlds, dtype=np.intp)
+        new = object.__new__(BatchedConditioner)
+        new.__dict__.update(self.__dict__)
+        new.n_worlds = len(worlds)
+        new._v = self._v[worlds]
+        new._worlds = np.arange(len(worlds))
+        new.diag = self.diag[worlds]
+        new.conditioned = self.conditioned[worlds]
+        return new
+
 
 class BatchedInformationState:
     """``InformationState`` for E worlds of a dense grid, a whole timestep per call.
@@ -125,6 +138,16 @@ class BatchedInformationState:
             if reward == "mi_gain"
             else None
         )
+
+    def take(self, worlds: np.ndarray) -> BatchedInformationState:
+        """A new state whose world j is a copy of this one's world ``worlds[j]``
+        (``BatchedConditioner.take``): the worlds a planner advances from the same state."""
+        new = object.__new__(BatchedInformationState)
+        new.__dict__.update(self.__dict__)
+        new.n_worlds = len(worlds)
+        new.covariance = self.covariance.take(worlds)
+        new.precision = None if self.precision is None else self.precision.take(worlds)
+        return new
 
     @property
     def visited(self) -> np.ndarray:

@@ -6,6 +6,7 @@ below), or ship it in your own package under the ``mfis_suite.methods`` entry-po
 """
 
 from suite.methods import (  # noqa: F401
+    distill,
     dqn,
     lawnmower,
     mf_lstm_dqn,

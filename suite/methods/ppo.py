@@ -162,7 +162,7 @@ class PPOResidual(PPOLearner):
     policy = GreedyResidualPolicy  # type: ignore[assignment]
     obs_modes: ClassVar[tuple[str, ...] | None] = ("team_gains", "gains")
     hyperparameters = {**PPOLearner.hyperparameters, "gain_scale": 100.0}
-    own_options = ("gain_scale",)
+    own_options: ClassVar[tuple[str, ...]] = ("gain_scale",)
 
     @classmethod
     def resolve_hyperparameters(cls, hyperparameters: dict[str, Any] | None) -> dict[str, Any]:

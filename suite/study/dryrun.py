@@ -272,7 +272,7 @@ def cell_cost(cell: dict[str, Any], rates: Rates) -> CellCost:
             if "timesteps" in train:
                 train_steps = int(train["timesteps"])
             else:
-                train_steps = int(train["episodes"]) * per_episode
+                train_steps = _episodes_played(cell, int(train["episodes"])) * per_episode
             budget = int(train.get("episodes", train.get("timesteps", 0)))
             stages += sum(int(e) < budget for e in train.get("checkpoints", []))
         episodes = int(cell["episodes"])
@@ -299,6 +299,13 @@ def cell_cost(cell: dict[str, Any], rates: Rates) -> CellCost:
             missing.append(f"{method} evaluation (costs.csv, env.csv)")
     seconds += rates.cell_overhead
     return CellCost(train_steps, eval_steps, None if missing else seconds, missing, bounds)
+
+
+def _episodes_played(cell: dict[str, Any], episodes: int) -> int:
+    """The team episodes a learner's budget of ``episodes`` plays (more where it trains in whole
+    batches per round: ``distilled_rollout``'s ``episodes_played``)."""
+    played = getattr(METHODS[cell["method"]], "episodes_played", None)
+    return episodes if played is None else int(played(episodes, cell.get("hyperparameters")))
 
 
 def _decodes(cell: dict[str, Any]) -> int:

@@ -97,8 +97,11 @@ def labels(rows: pd.DataFrame) -> pd.Series:
         by_episodes = out.map(stages).fillna(0) > 1
         episodes = rows["train_episodes"].astype("Int64").astype(str)
     if "train_timesteps" in rows:  # else in robot-steps (the comparison's)
-        stages = rows.groupby(out)["train_timesteps"].nunique()
-        by_steps = (out.map(stages).fillna(0) > 1) & ~by_episodes
+        # only a budget in robot-steps: one in episodes has as many robot-steps as its team size
+        in_steps = rows["train_episodes"].isna() if "train_episodes" in rows else True
+        counted = rows["train_timesteps"].where(in_steps)
+        stages = counted.groupby(out).nunique()
+        by_steps = (out.map(stages).fillna(0) > 1) & ~by_episodes & in_steps
         steps = rows["train_timesteps"].map(lambda v: "" if pd.isna(v) else f"{int(v):,}")
         out = out.where(~by_steps, out + " after " + steps + " robot-steps")
     if "train_episodes" in rows:

@@ -248,3 +248,20 @@ def test_a_label_names_one_training_stage_in_its_own_unit():
         "SSPG",
     ]
     assert style_of(found[0]) == style_of("PPO (paper input)")
+    # one budget of 96 episodes at two team sizes: as many robot-steps as each team makes, but
+    # one training stage, so no suffix (it used to split the label by robot count)
+    teams = pd.DataFrame(
+        {
+            "method": ["distilled_rollout"] * 2 + ["ppo"] * 2,
+            "obs_mode": ["team_gains"] * 2 + ["paper"] * 2,
+            "n_robots": [3, 10, 3, 10],
+            "train_episodes": [96, 96, None, None],
+            "train_timesteps": [96 * 144, 96 * 140, 450000, 450000],
+        }
+    )
+    assert labels(teams).tolist() == [
+        "Distilled rollout (with patches and SSPG-sequential gains)",
+        "Distilled rollout (with patches and SSPG-sequential gains)",
+        "PPO (paper input)",
+        "PPO (paper input)",
+    ]

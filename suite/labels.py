@@ -98,7 +98,11 @@ def labels(rows: pd.DataFrame) -> pd.Series:
         episodes = rows["train_episodes"].astype("Int64").astype(str)
     if "train_timesteps" in rows:  # else in robot-steps (the comparison's)
         # only a budget in robot-steps: one in episodes has as many robot-steps as its team size
-        in_steps = rows["train_episodes"].isna() if "train_episodes" in rows else True
+        in_steps = (
+            rows["train_episodes"].isna()
+            if "train_episodes" in rows
+            else pd.Series(True, index=rows.index)
+        )
         counted = rows["train_timesteps"].where(in_steps)
         stages = counted.groupby(out).nunique()
         by_steps = (out.map(stages).fillna(0) > 1) & ~by_episodes & in_steps

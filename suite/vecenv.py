@@ -157,7 +157,7 @@ class MeanFieldVecEnv(VecEnv):
             raise ValueError("take: a step is pending (step_async without step_wait)")
         worlds = np.asarray(worlds, dtype=np.intp)
         batch = self.batch.take(worlds)  # type: ignore[attr-defined]  # checks the indices
-        new = object.__new__(type(self))
+        new = object.__new__(MeanFieldVecEnv)  # a plain one: a subclass may place its starts
         new.__dict__.update(self.__dict__)
         new.batch, new.worlds, new.n_worlds = batch, batch.views(), len(worlds)
         new._obs = self._obs[worlds]

@@ -259,6 +259,13 @@ def test_a_label_names_one_training_stage_in_its_own_unit():
             "train_timesteps": [96 * 144, 96 * 140, 450000, 450000],
         }
     )
+    only_steps = pd.DataFrame(
+        {"method": ["ppo"] * 2, "obs_mode": ["paper"] * 2, "train_timesteps": [1000, 2000]}
+    )
+    assert labels(only_steps).tolist() == [
+        "PPO (paper input) after 1,000 robot-steps",
+        "PPO (paper input) after 2,000 robot-steps",
+    ]
     assert labels(teams).tolist() == [
         "Distilled rollout (with patches and SSPG-sequential gains)",
         "Distilled rollout (with patches and SSPG-sequential gains)",

@@ -169,10 +169,10 @@ def test_the_rounds_are_recorded_and_a_checkpoint_is_the_last_policy_fitted_with
     d = learner.info["distillation"]
     assert d["rounds"] == 2 and d["episodes"] == 32 and d["episodes_per_round"] == 16
     assert learner.info["timesteps"] == 32 * WORLD.robot_steps_per_episode
-    assert (
-        len(d["policy_team_return_by_round"]) == 3 and len(d["rollout_team_return_by_round"]) == 2
-    )
+    assert len(d["policy_team_return_by_round"]) == 3
+    assert len(d["scored_team_return_by_round"]) == 2 and d["trunk"] == "rollout"
     assert len(d["fits"]) == 2 and d["completion_robot_steps"] > 0 and d["scoring_seconds"] > 0
+    assert {"rollout_agreement", "rollout_agreement_where_changed"} <= set(d["fits"][0])
 
     def weights(point=None):
         model = learner if point is None else learner.at_checkpoint(point)
@@ -190,7 +190,7 @@ def test_the_rounds_are_recorded_and_a_checkpoint_is_the_last_policy_fitted_with
 @pytest.mark.parametrize(
     ("options", "message"),
     [
-        ({"rounds": 0}, "rounds"),
+        ({"rounds": 0}, "rounds must be an integer"),
         ({"temperature": 0}, "temperature must be a number > 0"),
         ({"aggregate": "yes"}, "aggregate must be true or false"),
         ({"trunk": "expert"}, "trunk must be one of"),
@@ -223,3 +223,21 @@ def test_the_dry_run_costs_the_episodes_the_rounds_play():
     assert cost.train_steps == 48 * world.robot_steps_per_episode
     two = cell_cost({**cell, "hyperparameters": {**cell["hyperparameters"], "rounds": 2}}, rates)
     assert two.train_steps == 2 * 32 * world.robot_steps_per_episode  # 20 a round: 2 batches
+
+
+def test_a_callback_that_stops_training_stops_it_before_the_next_fit_and_a_bar_runs():
+    """As SB3: ``on_step`` once per timestep of the episodes played (the count advanced by every
+    sub-env), each world's record at its last step; a stop leaves the policy unfitted."""
+    from suite.methods.callbacks import EpisodeLog
+
+    cls = METHODS["distilled_rollout"]
+    log = EpisodeLog(stop_after=16)
+    learner = cls.train(WORLD, {"episodes": 48}, seed=0, callback=log)
+    d = learner.info["distillation"]
+    assert len(log.episodes) == 16 and d["episodes"] == 16 and d["fits"] == []
+    steps = [r["robot_steps"] for r in log.episodes]
+    assert steps == [16 * WORLD.robot_steps_per_episode] * 16  # all 16 end at the same step
+    fresh = cls.train(WORLD, {"episodes": 1}, seed=0, hyperparameters={"epochs": 0})
+    for a, b in zip(learner.model.policy.parameters(), fresh.model.policy.parameters()):
+        assert th.equal(a, b)  # π_0: the same initial network, never fitted
+    cls.train(WORLD, {"episodes": 1}, seed=0, progress_bar=True)  # SB3's bar reads the total

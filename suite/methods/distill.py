@@ -14,8 +14,9 @@ completed by the base policy after that move. Distilling it (Expert Iteration, A
   team's objective at the end, exactly, since the objective depends on the visited cells only
   (``policy_scores``; with ``horizon`` H the completion stops after H timesteps). The
   completions are copies of the worlds taken mid-episode (``MeanFieldVecEnv.take``), stepped
-  together. The best completion of one decision is a candidate of the next, so the rollout of
-  π_r never earns less than π_r (tested). The episodes follow the rollout's moves (``trunk =
+  together. With full completions (``horizon`` None) the best completion of one decision is a
+  candidate of the next, so the rollout of π_r never earns less than π_r (tested); with short
+  ones (the default 2 timesteps) it can. The episodes follow the rollout's moves (``trunk =
   "rollout"``, the states of the improved policy) or π_r's own (``"policy"``, DAgger's).
 - The network is then fitted to the **whole distribution** of the scores, not the best move alone:
   the cross-entropy to π_r's own distribution tilted by exp(Q_r / τ) over the admissible moves
@@ -28,9 +29,10 @@ completed by the base policy after that move. Distilling it (Expert Iteration, A
 its logits are ``gain_scale`` × the one-step gains after SSPG's earlier moves (``team_gains``),
 so its most likely move is deterministic SSPG's and round 0's scores are the rollout planner's.
 What a round loses is the fit; ``config.json`` measures it: ``policy_team_return_by_round`` (π_0
-first, the last fit's last) and ``rollout_team_return_by_round``, each over one batch of the
-training worlds, and each fit's agreement with the scores' best move, overall and where it is not
-π_r's move (``fit_agreement_where_changed``).
+first, the last fit's last, each over one batch of fresh training starts),
+``scored_team_return_by_round`` (the episodes each round scored: the rollout's with the default
+trunk), and each fit's agreement with its targets' most likely move and with the rollout's move,
+overall and where the rollout's move is not π_r's (``rollout_agreement_where_changed``).
 
 The budget is in team episodes (``train_episodes``): the episodes the rounds play, split over
 them. The completions are extra work, counted beside it (``completion_robot_steps``) and timed
@@ -185,14 +187,16 @@ def fit_scores(
     learning_rate: float,
     seed: int,
     base: np.ndarray | None = None,
+    best: np.ndarray | None = None,
 ) -> dict[str, float]:
     """Adam on the cross-entropy −Σ_a p(a) log π(a | s) of ``policy`` (an SB3 actor-critic with
     masked logits) to the target distributions ``targets`` (S, 8); returns, after the fit and
     over all the states, the mean cross-entropy, its excess over the targets' own entropy (the
     mean KL divergence) and the share of states whose most likely move is the targets'; with
-    ``base`` (S,), the moves of the policy the targets improve on, also that share among the
-    states where the targets' most likely move is another (``fit_agreement_where_changed``: how
-    much of the improvement the fit keeps)."""
+    ``best`` (S,), the rollout's moves (the scores' best), the share whose most likely move is the
+    rollout's (``rollout_agreement``), and with ``base`` (S,), the moves of the policy the scores
+    improve on, that share among the states where the rollout's move is another
+    (``rollout_agreement_where_changed``: how much of the improvement the fit keeps)."""
     rng = np.random.default_rng(seed)
     x, p = th.as_tensor(obs), th.as_tensor(targets, dtype=th.float32)
     optimizer = th.optim.Adam(policy.parameters(), lr=learning_rate)
@@ -218,20 +222,25 @@ def fit_scores(
         "fit_kl": loss_mean - entropy,
         "fit_agreement": float(same.float().mean()),
     }
-    if base is not None:
-        changed = p.argmax(dim=1) != th.as_tensor(base)
-        stats["states_changed"] = float(changed.float().mean())
-        stats["fit_agreement_where_changed"] = (
-            float(same[changed].float().mean()) if bool(changed.any()) else float("nan")
-        )
+    if best is not None:
+        chosen = th.as_tensor(best)
+        follows = probs.argmax(dim=1) == chosen
+        stats["rollout_agreement"] = float(follows.float().mean())
+        if base is not None:
+            changed = chosen != th.as_tensor(base)
+            stats["states_changed"] = float(changed.float().mean())
+            stats["rollout_agreement_where_changed"] = (
+                float(follows[changed].float().mean()) if bool(changed.any()) else float("nan")
+            )
     return stats
 
 
 @register
 class DistilledRollout(PPOResidual):
     """Approximate policy iteration over the rollout (see the module): ``rounds`` rounds, each
-    scoring every move of the current policy's own episodes by the policy's completions and
-    fitting the network to the softmax of the scores; the policy is PPO-residual's
+    playing episodes by the rollout of the current policy, every move of them scored by the
+    policy's completions (``horizon`` timesteps of them), and fitting the network to the policy's
+    own distribution tilted by the scores; the policy is PPO-residual's
     (``GreedyResidualPolicy`` on ``team_gains``, starting as deterministic SSPG) in an SB3 PPO
     model, which is only its container (saved and loaded as PPO-residual's is; PPO never
     trains it). Trains in team episodes: the budget is split evenly over the rounds, each rounded
@@ -243,8 +252,8 @@ class DistilledRollout(PPOResidual):
     beyond_paper = True
     summary = (
         "approximate policy iteration from SSPG: each round the rollout of the current network "
-        "scores every move, and the network is fitted to the softmax of the scores; obs_mode "
-        "team_gains"
+        "scores every move, and the network is fitted to its own distribution tilted by the "
+        "scores; obs_mode team_gains"
     )
     obs_modes = ("team_gains",)
     trains_in: ClassVar[str] = "episodes"
@@ -340,13 +349,14 @@ class DistilledRollout(PPOResidual):
         per_round = -(-budget.to_episodes(config) // own["rounds"])
         batches = -(-per_round // n_worlds)  # whole batches of the worlds, at least one
         total = own["rounds"] * batches * n_worlds * per_episode
-        # SB3's own set-up of a learn call: its logger (TensorBoard), the callbacks
-        _, callback = model._setup_learn(
+        # SB3's own set-up of a learn call: its logger (TensorBoard), the callbacks (a progress
+        # bar reads total_timesteps from the locals)
+        total_timesteps, callback = model._setup_learn(
             total, CallbackList(callbacks), True, cls.name, progress_bar
         )
         callback.on_training_start(locals(), globals())
-        data: dict[str, list[np.ndarray]] = {"obs": [], "targets": [], "base": []}
-        policy_by_round, rollout_by_round, fits = [], [], []
+        data: dict[str, list[np.ndarray]] = {"obs": [], "targets": [], "base": [], "best": []}
+        policy_by_round, scored_by_round, fits = [], [], []
         kept = {c: copy.deepcopy(policy.state_dict()) for c in checkpoints}  # π_0 until a fit
         played = simulated = 0
         scoring = fitting = 0.0
@@ -354,7 +364,7 @@ class DistilledRollout(PPOResidual):
         for r in range(own["rounds"]):
             t0 = time.perf_counter()
             if not own["aggregate"]:
-                data = {"obs": [], "targets": [], "base": []}
+                data = {"obs": [], "targets": [], "base": [], "best": []}
             returns = []
             for _ in range(batches):
                 callback.on_rollout_start()
@@ -362,24 +372,21 @@ class DistilledRollout(PPOResidual):
                 prior = log_probabilities(policy, got["obs"]) if own["anchor"] else None
                 data["obs"].append(got["obs"])
                 data["base"].append(got["policy_moves"])
+                data["best"].append(got["rollout_moves"])
                 data["targets"].append(soft_targets(got["scores"], own["temperature"], prior))
                 returns.append(got["team_returns"])
                 simulated += int(got["completion_robot_steps"])
+                played += n_worlds
+                stop = not _report_steps(model, callback, venv, got)
                 callback.on_rollout_end()
-                for w in range(n_worlds):  # each team episode played, as SB3 reports them
-                    played += 1
-                    model.num_timesteps += per_episode
-                    record = {
-                        "team_return": float(got["team_returns"][w]),
-                        "robot_returns": got["robot_returns"][w].tolist(),
-                    }
-                    callback.update_locals({"infos": [{"team_episode": record}], "dones": [True]})
-                    stop = stop or not callback.on_step()
-                if stop:
+                if stop:  # as SB3: a callback that stops training stops it before any update
                     break
-            rollout_by_round.append(float(np.concatenate(returns).mean()))
+            scored_by_round.append(float(np.concatenate(returns).mean()))
             policy_by_round.append(float(_play(venv, policy).mean()))
             t1 = time.perf_counter()
+            if stop:
+                scoring += t1 - t0
+                break
             fits.append(
                 fit_scores(
                     policy,
@@ -390,6 +397,7 @@ class DistilledRollout(PPOResidual):
                     params["learning_rate"],
                     round_seed(seed, r),
                     np.concatenate(data["base"]),
+                    np.concatenate(data["best"]),
                 )
             )
             scoring, fitting = scoring + t1 - t0, fitting + time.perf_counter() - t1
@@ -399,9 +407,8 @@ class DistilledRollout(PPOResidual):
             model.logger.record("distillation/round", r + 1)
             model.logger.record("distillation/fit_agreement", fits[-1]["fit_agreement"])
             model.logger.dump(step=model.num_timesteps)
-            if stop:
-                break
-        policy_by_round.append(float(_play(venv, policy).mean()))  # the last fit's own
+        if not stop:
+            policy_by_round.append(float(_play(venv, policy).mean()))  # the last fit's own
         callback.on_training_end()
         extra = {
             "distillation": {
@@ -409,9 +416,12 @@ class DistilledRollout(PPOResidual):
                 "episodes_per_round": batches * n_worlds,
                 "episodes": played,
                 # the mean team return of each round's policy (π_0 first, the last fit's last)
-                # and of its rollout, each over one batch of the training worlds
+                # over one batch of fresh training starts, and of the episodes each round
+                # scored (the rollout's moves with trunk "rollout", π's own with "policy") over
+                # all its batches
                 "policy_team_return_by_round": policy_by_round,
-                "rollout_team_return_by_round": rollout_by_round,
+                "scored_team_return_by_round": scored_by_round,
+                "trunk": own["trunk"],
                 "completion_robot_steps": simulated,
                 "scoring_seconds": scoring,
                 "fitting_seconds": fitting,
@@ -419,6 +429,29 @@ class DistilledRollout(PPOResidual):
             }
         }
         return model, kept, extra
+
+
+def _report_steps(
+    model: Any, callback: BaseCallback, venv: MeanFieldVecEnv, got: dict[str, np.ndarray]
+) -> bool:
+    """Hand a scored batch to the callbacks as SB3's collection does: one ``on_step`` per
+    timestep of the episodes played, the count advanced by every sub-env's robot-step, the
+    last step's infos with each world's ``team_episode`` record; False if one stops training."""
+    e, n = venv.n_worlds, venv.n_robots
+    go = True
+    for t in range(venv.config.budget_moves):
+        model.num_timesteps += venv.num_envs
+        last = t == venv.config.budget_moves - 1
+        infos: list[dict[str, Any]] = [{} for _ in range(venv.num_envs)]
+        if last:
+            for w in range(e):
+                infos[w * n]["team_episode"] = {
+                    "team_return": float(got["team_returns"][w]),
+                    "robot_returns": got["robot_returns"][w].tolist(),
+                }
+        callback.update_locals({"infos": infos, "dones": np.full(venv.num_envs, last)})
+        go = callback.on_step() and go
+    return go
 
 
 def _play(venv: MeanFieldVecEnv, policy: Any) -> np.ndarray:

@@ -70,6 +70,19 @@ def _greedy(policy: Any, obs: np.ndarray) -> np.ndarray:
     return np.asarray(actions, dtype=np.int64).reshape(-1)
 
 
+def _episodes(infos: list[dict[str, Any]], n_robots: int) -> list[dict[str, Any]]:
+    """Each world's ``team_episode`` record of a VecEnv's last step of an episode (on the info
+    of the world's first robot)."""
+    return [info["team_episode"] for info in infos[::n_robots]]
+
+
+def _batches(episodes: int, rounds: int, n_worlds: int) -> int:
+    """Batches of ``n_worlds`` episodes a round plays: its share of ``episodes``, rounded up to
+    whole batches (at least one)."""
+    per_round = -(-int(episodes) // rounds)
+    return -(-per_round // n_worlds)
+
+
 #: the moves the scored episodes follow: the rollout's (the improved policy's states) or the
 #: policy's own (DAgger's states)
 TRUNKS = ("rollout", "policy")
@@ -123,9 +136,7 @@ def policy_scores(
                 sim_obs, _, dones, infos = sim.step(actions.reshape(-1))
                 simulated += sim.num_envs
                 if dones[0]:  # the copies' episodes are over (and their worlds reset)
-                    score = [
-                        infos[c * n]["team_episode"]["team_return"] for c in range(len(copies))
-                    ]
+                    score = [r["team_return"] for r in _episodes(infos, n)]
                     break
                 if horizon is not None and step + 1 == horizon:
                     score = sim.batch.returns().sum(axis=1)
@@ -148,10 +159,8 @@ def policy_scores(
         "scores": np.concatenate(out["scores"]),
         "policy_moves": np.concatenate(out["policy"]),
         "rollout_moves": np.concatenate(out["rollout"]),
-        "team_returns": np.array([infos[w * n]["team_episode"]["team_return"] for w in range(e)]),
-        "robot_returns": np.array(
-            [infos[w * n]["team_episode"]["robot_returns"] for w in range(e)]
-        ),
+        "team_returns": np.array([r["team_return"] for r in _episodes(infos, n)]),
+        "robot_returns": np.array([r["robot_returns"] for r in _episodes(infos, n)]),
         "completion_robot_steps": np.array(simulated),
     }
 
@@ -289,9 +298,8 @@ class DistilledRollout(PPOResidual):
     def episodes_played(cls, episodes: int, hyperparameters: dict[str, Any] | None) -> int:
         """The team episodes a budget of ``episodes`` plays: each round's share rounded up to
         whole batches of the worlds (what the dry run costs)."""
-        params = cls.resolve_hyperparameters(hyperparameters)
-        per_round = -(-int(episodes) // params["rounds"])
-        return params["rounds"] * -(-per_round // cls.n_worlds) * cls.n_worlds
+        rounds = cls.resolve_hyperparameters(hyperparameters)["rounds"]
+        return rounds * _batches(episodes, rounds, cls.n_worlds) * cls.n_worlds
 
     @classmethod
     def resolve_hyperparameters(cls, hyperparameters: dict[str, Any] | None) -> dict[str, Any]:
@@ -346,8 +354,7 @@ class DistilledRollout(PPOResidual):
             model.set_logger(Logger(folder=None, output_formats=[]))
         policy = model.policy
         per_episode = config.robot_steps_per_episode
-        per_round = -(-budget.to_episodes(config) // own["rounds"])
-        batches = -(-per_round // n_worlds)  # whole batches of the worlds, at least one
+        batches = _batches(budget.to_episodes(config), own["rounds"], n_worlds)
         total = own["rounds"] * batches * n_worlds * per_episode
         # SB3's own set-up of a learn call: its logger (TensorBoard), the callbacks (a progress
         # bar reads total_timesteps from the locals)
@@ -461,10 +468,7 @@ def _play(venv: MeanFieldVecEnv, policy: Any) -> np.ndarray:
         stepped, _, dones, infos = venv.step(_greedy(policy, obs))
         obs = np.asarray(stepped)
         if dones[0]:
-            n = venv.n_robots
-            return np.array(
-                [infos[w * n]["team_episode"]["team_return"] for w in range(venv.n_worlds)]
-            )
+            return np.array([r["team_return"] for r in _episodes(infos, venv.n_robots)])
 
 
 __all__: Sequence[str] = ("DistilledRollout", "fit_scores", "policy_scores", "soft_targets")

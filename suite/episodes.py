@@ -10,17 +10,26 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
 from suite.env import EnvConfig, InfoSamplingEnv
-from suite.methods import Method, make
+from suite.env.batch import VectorisedWorlds, can_vectorise
+from suite.env.config import require_int
+from suite.env.rules import move_targets
+from suite.methods import METHODS, Method, make
 from suite.schema import config_columns
 from suite.seeding import episode_seeds, method_rng
 
-__all__ = ["evaluate", "evaluation_seeds", "method_rng", "run_episode"]
+__all__ = ["evaluate", "evaluation_seeds", "method_rng", "play_baseline", "run_episode"]
+
+#: the baselines ``play_baseline`` plays on vectorised worlds, and the worlds it steps at once
+BATCHED_BASELINES = ("sspg", "rw")
+BASELINE_BATCH = 32
 
 #: the episode seeds of an evaluation seed (``suite.seeding.episode_seeds``)
 evaluation_seeds = episode_seeds
@@ -77,3 +86,89 @@ def evaluate(
                 }
             )
     return pd.DataFrame(rows)
+
+
+def play_baseline(
+    config: EnvConfig,
+    method: str,
+    episode_seeds: Sequence[int],
+    epsilons: Sequence[float] | None = None,
+    batch: int = BASELINE_BATCH,
+) -> list[tuple[float, float]]:
+    """Each episode's (team return, objective) of the registered non-learning ``method`` on
+    ``episode_seeds``, SSPG exploring with ``epsilons[k]`` in episode k (random ties, as the
+    paper's SSPG): the episodes ``run_episode(env, make(method, config, epsilon=ε), seed)``
+    plays, draw for draw. SSPG and RW (``BATCHED_BASELINES``) play ``batch`` episodes at once on
+    vectorised worlds, with the same start cells and the same generator ``method_rng(seed)``
+    consumed in the same order; another method, or a world the vectorised state cannot hold
+    (``can_vectorise``), plays one episode at a time with ``run_episode``."""
+    if method not in METHODS or METHODS[method].learns:
+        baselines = sorted(m for m, cls in METHODS.items() if not cls.learns)
+        raise ValueError(
+            f"method must be a non-learning method, one of {baselines}, got {method!r}"
+        )
+    seeds = [int(s) for s in episode_seeds]
+    eps = [0.0] * len(seeds) if epsilons is None else [float(e) for e in epsilons]
+    if len(eps) != len(seeds):
+        raise ValueError(f"epsilons must give one ε per episode ({len(seeds)}), got {len(eps)}")
+    if method != "sspg" and any(eps):
+        raise ValueError(f"epsilons: only SSPG explores, got ε > 0 for {method!r}")
+    require_int("batch", batch, 1)
+    if method not in BATCHED_BASELINES or not can_vectorise(config):
+        env = InfoSamplingEnv(config)
+        out = []
+        for seed, e in zip(seeds, eps):
+            policy = make(method, config, **({"epsilon": e} if method == "sspg" else {}))
+            result = run_episode(env, policy, seed)
+            out.append((result["team_return"], result["objective"]))
+        return out
+    out = []
+    for first in range(0, len(seeds), int(batch)):
+        chunk, chunk_eps = seeds[first : first + batch], eps[first : first + batch]
+        out.extend(_play_batch(config, method, chunk, chunk_eps))
+    return out
+
+
+def _play_batch(
+    config: EnvConfig, method: str, seeds: list[int], eps: list[float]
+) -> list[tuple[float, float]]:
+    worlds = VectorisedWorlds(config, len(seeds))
+    worlds.reset(seeds)
+    rngs = [method_rng(s) for s in seeds]
+    tie_tol = make("sspg", config).tie_tol  # SSPG's default, as run_episode's SSPG has it
+
+    def sspg(i: int, gains: np.ndarray, on: np.ndarray) -> np.ndarray:
+        # SharedStatePredictiveGreedy.act's draws, world by world
+        best = np.where(on, gains, -np.inf).max(axis=1)
+        out = np.empty(len(seeds), dtype=np.intp)
+        tied = on & (gains >= best[:, None] - tie_tol)
+        for w, rng in enumerate(rngs):  # rng.integers(0, k) draws as rng.choice of k items
+            ties = np.flatnonzero(tied[w])
+            action = int(ties[0] if len(ties) == 1 else ties[rng.integers(0, len(ties))])
+            if eps[w] and rng.random() < eps[w]:
+                allowed = np.flatnonzero(on[w])
+                action = int(allowed[rng.integers(0, len(allowed))])
+            out[w] = action
+        return out
+
+    chosen: list[np.ndarray] = []
+
+    def record(i: int, gains: np.ndarray, on: np.ndarray) -> np.ndarray:
+        chosen.append(sspg(i, gains, on))
+        return chosen[-1]
+
+    done = False
+    while not done:
+        if method == "sspg":  # robot by robot, each after the earlier robots' chosen moves
+            chosen.clear()
+            worlds._team_gains(record)
+            actions = np.stack(chosen, axis=1)
+        else:  # RandomWaypoint.act's draws: robot by robot, a uniform on-grid move
+            _, ok = move_targets(config, worlds.positions)  # (E, n, 8)
+            counts = ok.sum(axis=2)
+            # one rng.integers(0, counts) per world draws as the robots' rng.choice in order
+            picks = np.stack([rng.integers(0, counts[w]) for w, rng in enumerate(rngs)])
+            actions = np.argmax(np.cumsum(ok, axis=2) > picks[..., None], axis=2)
+        _, _, done = worlds.step(actions)
+    team = worlds.returns().sum(axis=1)
+    return [(float(team[w]), worlds.objective(w)) for w in range(len(seeds))]

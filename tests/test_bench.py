@@ -52,12 +52,13 @@ def test_bench_costs_quick_writes_what_the_dry_run_reads(tmp_path):
 
     table = costs.run(quick=True, out_dir=tmp_path / "bench")
     kinds = set(table["benchmark"])
-    assert {"bound_seconds", "eval_robot_steps", "train_seconds"} <= kinds
+    assert {"bound_seconds", "eval_robot_steps", "train_seconds", "play_robot_steps"} <= kinds
     assert {"worker_start_seconds", "finish_seconds"} <= kinds
     assert (table["seconds"] >= 0).all()
     rates = load_rates(tmp_path)  # reads tmp_path/bench/costs.csv
     assert rates.sources["costs.csv"] == tmp_path / "bench" / "costs.csv"
     assert rates.bound and all(v > 0 for v in rates.bound.values())
     assert {"sspg", "rw"} <= set(rates.evaluation) and rates.train_costs
+    assert set(rates.play) == {"sspg", "rw"}
     assert rates.worker_start > 0 and rates.finish > 0
     assert costs.format_table(table)

@@ -144,3 +144,58 @@ def test_a_protocol_cell_plays_the_learners_start_sets_in_order():
     assert (rows[rows["phase"] == "evaluation"]["objective"] > 0).all()
     fixed = next(c for c in cells if c["method"] == "rw" and c["start_rule"] == "fixed")
     assert fixed["world"]["starts"] == "fixed" and fixed["world"]["start_seed"] == 0
+
+
+@pytest.mark.parametrize("starts", ["random", "fixed"])
+@pytest.mark.parametrize("method", ["sspg", "rw"])
+def test_batched_baseline_episodes_are_the_serial_episodes_draw_for_draw(method, starts):
+    """play_baseline (many episodes on vectorised worlds) against run_episode one at a time:
+    the same start cells and the same generator draws give the same team return and objective,
+    SSPG exploring with a different ε each episode (random moves and random ties both drawn),
+    across a batch boundary."""
+    from suite.episodes import play_baseline, run_episode
+
+    config = EnvConfig(height=9, width=9, n_robots=3, budget_pct=40.0, starts=starts)
+    seeds = training_episode_seeds(4, 11)
+    eps = [1.0, 0.5, 0.0, 0.3, 0.05, 0.9, 0.0, 0.2, 0.7, 0.1, 0.4] if method == "sspg" else None
+    fast = play_baseline(config, method, seeds, eps, batch=4)
+    env = InfoSamplingEnv(config)
+    for k, seed in enumerate(seeds):
+        options = {"epsilon": eps[k]} if eps else {}
+        slow = run_episode(env, make(method, config, **options), seed)
+        assert fast[k] == pytest.approx((slow["team_return"], slow["objective"]), abs=1e-9)
+    values = [team for team, _ in fast]
+    assert len(set(np.round(values, 9))) > 5  # the episodes differ: the draws are not shared
+
+
+def test_batched_sspg_with_epsilon_one_plays_uniform_moves():
+    """ε = 1: every move uniformly random among the admissible ones, far below SSPG's ε = 0
+    return, and level with RW's (the same kind of walk, other draws)."""
+    from suite.episodes import play_baseline
+
+    config = EnvConfig(height=9, width=9, n_robots=2, budget_pct=40.0)
+    greedy = play_baseline(config, "sspg", range(8))
+    random_ = play_baseline(config, "sspg", range(8), [1.0] * 8)
+    walk = play_baseline(config, "rw", range(8))
+    assert np.mean([t for t, _ in greedy]) > np.mean([t for t, _ in random_]) + 1.0
+    assert abs(np.mean([t for t, _ in random_]) - np.mean([t for t, _ in walk])) < 1.0
+
+
+def test_play_baseline_rejects_what_it_cannot_play():
+    from suite.episodes import play_baseline
+
+    config = EnvConfig(height=6, width=6, n_robots=2, budget=3)
+    with pytest.raises(ValueError, match="non-learning method.*mf_lstm_dqn"):
+        play_baseline(config, "mf_lstm_dqn", [0])
+    with pytest.raises(ValueError, match="one ε per episode \\(2\\), got 1"):
+        play_baseline(config, "sspg", [0, 1], [0.5])
+    with pytest.raises(ValueError, match="only SSPG explores"):
+        play_baseline(config, "rw", [0], [0.5])
+    with pytest.raises(ValueError, match="batch must be"):
+        play_baseline(config, "rw", [0], batch=0)
+    # a method without a batched form plays episode by episode, the same episodes
+    from suite.episodes import run_episode
+
+    lawn = play_baseline(config, "lawnmower", [3, 4])
+    slow = run_episode(InfoSamplingEnv(config), make("lawnmower", config), 4)
+    assert lawn[1] == pytest.approx((slow["team_return"], slow["objective"]))

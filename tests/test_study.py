@@ -739,6 +739,27 @@ def test_dry_run_scales_the_planner_rate_by_robots_moves_and_grid_cells(tmp_path
     assert load_rates(tmp_path).env_rate(large, "planner")[0] == pytest.approx(64)
 
 
+def test_dry_run_costs_the_protocol_baselines_best_of_n_at_the_batched_rate(tmp_path):
+    """A protocol baseline's N training episodes are played many at once (play_baseline):
+    N · 8 robot-steps at costs.csv's play rate (800/s), its evaluation at the evaluation rate
+    (4/s); without a play rate, all at the evaluation rate."""
+    from suite.study.dryrun import cell_cost, load_rates
+
+    bench = tmp_path / "bench"
+    bench.mkdir()
+    head = "benchmark,method,seconds,per_s,height,width,n_robots,budget_moves\n"
+    play = "play_robot_steps,sspg,,800,6,6,2,4\n"
+    (bench / "costs.csv").write_text(head + "eval_robot_steps,sspg,,4,6,6,2,4\n" + play)
+    world = EnvConfig(height=6, width=6, n_robots=2, budget=4).to_dict()
+    cell = {"kind": "protocol", "method": "sspg", "world": world, "seed": 0}
+    cell |= {"train_episodes": 400, "episodes": 2}
+    cost = cell_cost(cell, load_rates(tmp_path))
+    assert cost.eval_steps == 402 * 8
+    assert cost.seconds == pytest.approx(400 * 8 / 800 + 2 * 8 / 4)
+    (bench / "costs.csv").write_text(head + "eval_robot_steps,sspg,,4,6,6,2,4\n")
+    assert cell_cost(cell, load_rates(tmp_path)).seconds == pytest.approx(402 * 8 / 4)
+
+
 def test_two_learners_sharing_their_own_input_get_each_cell_once(tmp_path):
     (tmp_path / "own.toml").write_text(
         'kind = "evaluate"\ncheck = "versus_sspg"\n[world]\nheight = 6\nwidth = 6\n'

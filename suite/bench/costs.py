@@ -6,6 +6,9 @@ a study, measured on this machine, one core (``results/bench/costs.csv``).
 - ``eval_robot_steps``: evaluation robot-steps per second of each method, a learner acting with
   its (briefly trained) policy, on a small world (10×10, 3 robots, budget 40%) and on the Fig. 4
   world (19×19, 7 robots, 40%);
+- ``play_robot_steps``: robot-steps per second of SSPG (exploring, ε = 0.1) and RW played many
+  episodes at once by ``suite.episodes.play_baseline``, as the protocol study's baselines play
+  their best-of-N episodes, on the same two worlds;
 - ``train_seconds``: each learner's training on the small world at two budgets, which gives a
   fixed cost (building the model and its worlds) and a rate (robot-steps per second);
 - ``worker_start_seconds``: a fresh worker process importing what a cell runs;
@@ -33,7 +36,7 @@ import pandas as pd
 from suite.bounds import upper_bound
 from suite.env import EnvConfig
 from suite.env.rules import draw_starts
-from suite.episodes import evaluate
+from suite.episodes import BATCHED_BASELINES, evaluate, play_baseline
 from suite.io import write_csv_atomic
 from suite.methods import METHODS, Budget
 from suite.methods import learner as learner_class
@@ -118,6 +121,30 @@ def eval_rows(quick: bool) -> list[dict]:
                     "per_s": steps / seconds,
                 }
                 | _world_columns(world)
+            )
+    return rows
+
+
+def play_rows(quick: bool) -> list[dict]:
+    """SSPG (ε = 0.1) and RW, ``play_baseline``'s batched episodes on each world."""
+    rows = []
+    for config in (QUICK_SMALL,) if quick else (SMALL, WORLD):
+        episodes = 4 if quick else 128
+        for name in BATCHED_BASELINES:
+            eps = [0.1] * episodes if name == "sspg" else None
+            start = time.perf_counter()
+            play_baseline(config, name, range(episodes), eps)
+            seconds = time.perf_counter() - start
+            steps = episodes * config.robot_steps_per_episode
+            rows.append(
+                {
+                    "benchmark": "play_robot_steps",
+                    "method": name,
+                    "seconds": seconds,
+                    "robot_steps": steps,
+                    "per_s": steps / seconds,
+                }
+                | _world_columns(config)
             )
     return rows
 
@@ -275,7 +302,7 @@ def finish_row(methods: list[str], robots: list[int], budgets: list[str]) -> dic
 
 def run(quick: bool = False, out_dir: str | Path = "results/bench") -> pd.DataFrame:
     """Measure every part and write ``out_dir/costs.csv``; returns the table."""
-    rows = bound_rows(quick) + eval_rows(quick) + train_rows(quick)
+    rows = bound_rows(quick) + eval_rows(quick) + play_rows(quick) + train_rows(quick)
     start = worker_start_row()
     rows += [start, cell_overhead_row(quick, start["seconds"]), *finish_rows()]
     table = pd.DataFrame(rows)

@@ -13,7 +13,7 @@ and observation rules; the tests compare the two step by step).
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -36,6 +36,8 @@ from suite.gp.prior import DENSE_CELLS
 from suite.seeding import world_rng
 
 _MOVES = np.array(MOVES, dtype=np.int64)
+#: robot i's move in every world from its gains and on-grid mask, (E, 8) each → (E,)
+Chooser = Callable[[int, np.ndarray, np.ndarray], np.ndarray]
 
 
 def can_vectorise(config: EnvConfig) -> bool:
@@ -240,7 +242,7 @@ class VectorisedWorlds(WorldBatch):
         self._returns += rewards
         return self._observations(), rewards, self._timestep >= self.budget
 
-    def _team_gains(self) -> tuple[np.ndarray, np.ndarray]:
+    def _team_gains(self, choose: Chooser | None = None) -> tuple[np.ndarray, np.ndarray]:
         """As ``InfoSamplingEnv._team_gains``, for all worlds at once: each robot's 8 move gains
         (E, n, 8) given the visited cells and deterministic SSPG's moves for the robots before it
         in this timestep, and the on-grid mask.
@@ -252,7 +254,11 @@ class VectorisedWorlds(WorldBatch):
         before it in the timestep (a cell that earns nothing a unit row, as in
         ``BatchedConditioner.push``) and L_P the Cholesky factor of C_PP,
         c_u(S ∪ P) = c_u(S) − ‖L_P⁻¹ C_P,u‖², for Σ (and Λ for ``mi_gain``), exactly as
-        ``BatchedPlan.gains`` gives them."""
+        ``BatchedPlan.gains`` gives them.
+
+        ``choose(i, gains, on_grid)`` ((E, 8) each) gives robot i's move in every world, placed
+        before robot i + 1's gains are computed: deterministic SSPG's (``greedy_choice``) by
+        default; ``play_sequential`` hands it SSPG with random ties and ε-exploration."""
         cfg, n, e = self.config, self.config.n_robots, self.n_worlds
         cells, ok = move_targets(cfg, self._positions)  # (E, n, 8)
         if self._timestep >= self.budget:  # nothing left to plan: the gains input's
@@ -296,7 +302,9 @@ class VectorisedWorlds(WorldBatch):
             lam = var[e:] if k == 2 else self.prior.precision_diag[cand]
             product = np.where(fresh, var[:e] * lam, 1.0)
             values[:, i] = np.where(fresh, 0.5 * np.log(product), 0.0)
-            choice = greedy_choice(values[:, i], on)
+            choice = (
+                greedy_choice(values[:, i], on) if choose is None else choose(i, values[:, i], on)
+            )
             placed[:, i] = i * m + choice
             placed_fresh[:, i] = fresh[worlds, choice]
         return values, ok

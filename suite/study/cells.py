@@ -10,9 +10,9 @@ from typing import Any
 import pandas as pd
 
 from suite.bounds import upper_bound
-from suite.env import EnvConfig, InfoSamplingEnv
+from suite.env import EnvConfig
 from suite.env.env import prior_of
-from suite.episodes import evaluate, run_episode
+from suite.episodes import evaluate, play_baseline
 from suite.meanfield import MeanFieldConfig
 from suite.methods import METHODS, Budget, learner, make
 from suite.methods.base import exploration_rate
@@ -212,13 +212,12 @@ def _protocol_cell(cell: dict[str, Any], config: EnvConfig) -> pd.DataFrame:
         )
         training = [(r["episode"] - 1, r["team_return"], r["epsilon"]) for r in log.episodes]
     else:
-        env = InfoSamplingEnv(config)
-        epsilons = exploration_schedule(hyper, n) if method == "sspg" else [None] * n
-        training = []
-        for k, (world_seed, eps) in enumerate(zip(training_episode_seeds(seed, n), epsilons)):
-            explorer = make(method, config, **({"epsilon": eps} if eps is not None else {}))
-            result = run_episode(env, explorer, world_seed)
-            training.append((k, result["team_return"], eps))
+        epsilons = exploration_schedule(hyper, n) if method == "sspg" else None
+        played = play_baseline(config, method, training_episode_seeds(seed, n), epsilons)
+        training = [
+            (k, team, None if epsilons is None else epsilons[k])
+            for k, (team, _) in enumerate(played)
+        ]
         acting = method
     columns = config_columns(config)
     common = {"method": method, "seed": seed, "start_rule": cell["start_rule"], **columns}

@@ -98,6 +98,9 @@ class Rates:
     moves: dict[tuple[int, int, int], int] = field(default_factory=dict)
     #: method → world → evaluation robot-steps per second, acting with its policy (costs.csv)
     evaluation: dict[str, dict[World, float]] = field(default_factory=dict)
+    #: baseline → world → robot-steps per second of episodes played many at once
+    #: (``suite.episodes.play_baseline``, the protocol study's best-of-N; costs.csv)
+    play: dict[str, dict[World, float]] = field(default_factory=dict)
     #: world → seconds of one episode's certified bound (costs.csv)
     bound: dict[World, float] = field(default_factory=dict)
     #: seconds each cell costs beyond its work (its world and prior built, its rows sent to the
@@ -138,6 +141,13 @@ class Rates:
         what = {"sspg": "sspg", "rollout": "planner"}.get(method, "rollout")
         found = self.env_rate(config, what)
         return found[0] if found is not None else None
+
+    def play_rate(self, method: str, config: EnvConfig) -> float | None:
+        """Robot-steps per second of baseline ``method``'s episodes played many at once in
+        ``config``'s world (costs.csv's nearest world), else its evaluation rate."""
+        worlds = self.play.get(method, {})
+        world = _nearest(list(worlds), config)
+        return worlds[world] if world is not None else self.eval_rate(method, config)
 
     def train_seconds(self, method: str, steps: int, config: EnvConfig) -> float | None:
         """Seconds to train ``method`` for ``steps`` robot-steps in ``config``'s world: the fixed
@@ -209,6 +219,8 @@ def load_rates(results_dir: str | os.PathLike) -> Rates:
                 rates.bound[_world_of(row)] = float(row["seconds"])
             elif kind == "eval_robot_steps":
                 rates.evaluation.setdefault(method, {})[_world_of(row)] = float(row["per_s"])
+            elif kind == "play_robot_steps":
+                rates.play.setdefault(method, {})[_world_of(row)] = float(row["per_s"])
             elif kind == "train_seconds":
                 rates.train_costs.setdefault(method, {})[_world_of(row)] = (
                     float(row["seconds"]),
@@ -252,6 +264,7 @@ def cell_cost(cell: dict[str, Any], rates: Rates) -> CellCost:
     method, kind = cell["method"], cell["kind"]
     train_steps = eval_steps = 0
     evaluated: list[tuple[EnvConfig, int]] = []  # (world, robot-steps evaluated there)
+    played: list[tuple[EnvConfig, int]] = []  # (world, robot-steps a baseline plays batched)
     bounds: list[tuple[EnvConfig, int, int]] = []
     if kind == "convergence":
         train_steps = int(cell["train_episodes"]) * per_episode
@@ -262,9 +275,10 @@ def cell_cost(cell: dict[str, Any], rates: Rates) -> CellCost:
         if METHODS[method].learns:
             train_steps = int(cell["train_episodes"]) * per_episode
             evaluated.append((config, episodes * per_episode))
-        else:
-            evaluated.append((config, (int(cell["train_episodes"]) + episodes) * per_episode))
-        eval_steps = sum(steps for _, steps in evaluated)
+        else:  # its N training episodes many at once (play_baseline), then the evaluation
+            played.append((config, int(cell["train_episodes"]) * per_episode))
+            evaluated.append((config, episodes * per_episode))
+        eval_steps = sum(steps for _, steps in evaluated + played)
     else:
         train = cell.get("train")
         stages = 1
@@ -293,6 +307,12 @@ def cell_cost(cell: dict[str, Any], rates: Rates) -> CellCost:
             missing.append(f"{method} training (learners.csv, costs.csv)")
     for world, steps in evaluated:
         rate = rates.eval_rate(method, world)
+        if rate is not None:
+            seconds += steps / rate
+        elif f"{method} evaluation (costs.csv, env.csv)" not in missing:
+            missing.append(f"{method} evaluation (costs.csv, env.csv)")
+    for world, steps in played:
+        rate = rates.play_rate(method, world)
         if rate is not None:
             seconds += steps / rate
         elif f"{method} evaluation (costs.csv, env.csv)" not in missing:

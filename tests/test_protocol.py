@@ -111,6 +111,16 @@ def test_the_protocol_check_reads_best_of_n_against_mean_and_best_both_ways():
     three = [k for k in found if "3 robots" in k]
     assert three and all("5 robots" not in k for k in three)
     assert figures(rows)[0][1] == "protocol"
+    # each record says under which protocol its verdict was reached
+    for c in claims(rows):
+        protocol = c["protocol"]
+        assert protocol.endswith("; 5 seeds") and "fixed start cells per seed" in protocol
+        if "greedy policy" in c["claim"]:
+            assert "no best-of-N" in protocol and "the paper's" not in protocol
+        elif "best of 3 episodes" in c["claim"]:
+            assert protocol.startswith("the paper's") and "same best-of-N" in protocol
+        else:
+            assert protocol.startswith("the paper's") and "SSPG's mean" in protocol
 
 
 def test_a_protocol_spec_is_checked_before_any_work(tmp_path):

@@ -306,3 +306,36 @@ def test_the_headline_shows_each_studys_named_claims_with_its_protocol(tmp_path)
     (tmp_path / "distribution" / "claims.json").write_text(json.dumps(claims[1:]))
     with pytest.raises(SystemExit, match="headline claim"):
         tool.headline(tmp_path)
+
+
+def test_a_claim_with_its_own_protocol_shows_it_in_the_headline_and_the_record(tmp_path):
+    """The protocol study's claims differ in protocol (best-of-N against SSPG's mean or best,
+    the greedy policy): each row names its own where it differs from the row above's."""
+    tool = _tool()
+    spec = load_spec("protocol")
+    protocols = ["the paper's: best of N vs mean", "the paper's: best of N vs best of N"]
+    protocols += [protocols[1], "the greedy policy, no best-of-N"]
+    claims = [
+        {
+            "claim": text,
+            "statistic": "s",
+            "value": 2.0,
+            "threshold": 0.0,
+            "verdict": "confirmed",
+            "detail": {"ci_low": 1.0, "ci_high": 3.0},
+            "protocol": protocol,
+        }
+        for text, protocol in zip(spec.headline, protocols)
+    ]
+    (tmp_path / "protocol").mkdir()
+    (tmp_path / "protocol" / "claims.json").write_text(json.dumps(claims))
+    (tmp_path / "protocol" / "meta.json").write_text(
+        json.dumps({"workers": 2, "wall_seconds_this_run": 60.0, "cells_run_now": 4, "cells": 4})
+    )
+    for text in (tool.headline(tmp_path), tool.tables(tmp_path)):
+        rows = [line for line in text.splitlines() if "`protocol`" in line or "| Fig. 5 |" in line]
+        rows += [line for line in text.splitlines() if any(c["claim"] in line for c in claims)]
+        shown = [p for p in dict.fromkeys(protocols) if any(f"| {p} |" in r for r in rows)]
+        assert shown == list(dict.fromkeys(protocols))  # each protocol once, where it changes
+        second = next(r for r in text.splitlines() if spec.headline[2] in r)
+        assert f"| {protocols[2]} |" not in second  # the same as the row above's: left blank

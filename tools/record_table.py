@@ -165,13 +165,17 @@ def tables(results: Path) -> str:
         claims = json.loads((folder / "claims.json").read_text())
         if not spec.figure:
             claims = _summaries(claims)
+        shown = None  # a row names its protocol where it differs from the row above's
         for i, claim in enumerate(claims):
             first = f"{figure} `{name}`" if not spec.figure else spec.figure
+            this = protocol(spec, [claim])
             claims_rows.append(
                 f"| {first if i == 0 else ''} | {spec.claim if i == 0 else ''} | "
+                f"{this if this != shown else ''} | "
                 f"{claim['claim']} (*{claim['statistic']}*) | {_value(claim)} | "
                 f"{_num(claim['threshold'])} | {VERDICT_MARK.get(claim['verdict'], claim['verdict'])} |"
             )
+            shown = this
         plural = "s" if workers != 1 else ""
         wall = f"{_duration(meta['wall_seconds_this_run'])} ({workers} worker{plural})"
         if meta["cells_run_now"] < meta["cells"]:  # resumed: earlier runs stored the other cells
@@ -183,9 +187,9 @@ def tables(results: Path) -> str:
         cost_rows.append(f"| {figure} `{name}` | {wall} | {meta['cells']:,} | {command} |")
     return "\n".join(
         [
-            "| figure | the paper says | claim tested | the suite finds: value [95% interval] "
-            "| threshold | verdict |",
-            "|---|---|---|---|---:|---|",
+            "| figure | the paper says | protocol | claim tested | the suite finds: value [95% "
+            "interval] | threshold | verdict |",
+            "|---|---|---|---|---|---:|---|",
             *claims_rows,
             "",
             "| study | wall time on the machine that made it | cells | redo it |",
@@ -256,20 +260,22 @@ def headline(results: Path) -> str:
             continue
         found = json.loads(path.read_text())
         by_text = {c["claim"]: c for c in found}
+        shown = None  # a row names its protocol where it differs from the row above's
         for i, text in enumerate(spec.headline):
             claim = by_text.get(text)
-            if claim is None and declared:
+            if claim is None and not declared:
+                raise SystemExit(f"{name}: headline claim {text!r} is not in {path}")
+            this = protocol(spec, [claim] if claim else found)
+            cell = this if this != shown else ""
+            shown = this
+            if claim is None:
                 lines.append(
-                    f"| {first if i == 0 else ''} | {protocol(spec, found) if i == 0 else ''} | "
-                    f"{text} | *(in the remake)* | |"
+                    f"| {first if i == 0 else ''} | {cell} | {text} | *(in the remake)* | |"
                 )
                 continue
-            if claim is None:
-                raise SystemExit(f"{name}: headline claim {text!r} is not in {path}")
             mark = VERDICT_MARK.get(claim["verdict"], claim["verdict"])
             lines.append(
-                f"| {first if i == 0 else ''} | {protocol(spec, found) if i == 0 else ''} | "
-                f"{claim['claim']} | {_value(claim)} | {mark} |"
+                f"| {first if i == 0 else ''} | {cell} | {claim['claim']} | {_value(claim)} | {mark} |"
             )
     return "\n".join(lines)
 

@@ -232,7 +232,8 @@ def write_outputs(
     claims = check_claim(spec.check, rows)
     seeds = int(rows["seed"].nunique()) if "seed" in rows else None
     protocol = spec.protocol(quick, seeds=seeds)  # every verdict says what was tested
-    claims = [{**claim, "protocol": protocol} for claim in claims]
+    # a check may name a claim's own protocol (the protocol study's best-of-N and greedy claims)
+    claims = [{**claim, "protocol": claim.get("protocol") or protocol} for claim in claims]
     write_json_atomic(out / "claims.json", claims)
     make_figures(spec.check, rows, out)
     if reports_dir is not None:

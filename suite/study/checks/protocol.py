@@ -83,6 +83,16 @@ CLAIMS = (
     ("final", "sspg_best", "{l}'s final solution beats SSPG's best of {n} episodes"),
     ("greedy", "sspg_mean", "{l}'s greedy policy beats SSPG"),
 )
+#: under which protocol each claim's verdict is reached (its record's ``protocol``)
+PROTOCOLS = {
+    ("final", "sspg_mean"): "the paper's: {r}; the learner's best of {n} training episodes as its "
+    "final solution, against SSPG's mean over the evaluation episodes",
+    ("final", "sspg_best"): "the paper's: {r}; the learner's best of {n} training episodes as its "
+    "final solution, against SSPG's best of as many episodes on the same start sets in the same "
+    "order (the same best-of-N selection)",
+    ("greedy", "sspg_mean"): "{r}; the learner's greedy policy after {n} training episodes "
+    "against SSPG, both on the evaluation episodes (no best-of-N)",
+}
 
 
 def claims(rows: pd.DataFrame) -> list[dict[str, Any]]:
@@ -95,6 +105,10 @@ def claims(rows: pd.DataFrame) -> list[dict[str, Any]]:
         for rule, by_rule in table.groupby("start_rule", sort=False):
             n = int(by_rule["n_episodes"].max())
             text = words.format(l=label, n=f"{n:,}")
+            seeds = int(by_rule["seed"].nunique())
+            protocol = PROTOCOLS[(left, right)].format(r=READINGS[rule], n=f"{n:,}")
+            protocol += f"; {seeds} seed{'s' if seeds != 1 else ''}"
+            first = len(out)
             verdicts = []
             for (scenario, robots), group in by_rule.groupby(["scenario", "n_robots"]):
                 diff = (group[left] - group[right]).dropna().to_numpy()
@@ -134,6 +148,8 @@ def claims(rows: pd.DataFrame) -> list[dict[str, Any]]:
                         start_rule=rule,
                     )
                 )
+            for rec in out[first:]:
+                rec["protocol"] = protocol
     return out
 
 

@@ -1,5 +1,7 @@
 """What a study's dry run needs beyond the training rates: the cost of each part of a cell and of
-a study, measured on this machine, one core (``results/bench/costs.csv``).
+a study, measured on this machine, one core per process (``results/bench/costs.csv``). At paper
+scale (not ``--quick``) the bounds, evaluation, batched play and training are measured two at a
+time in two worker processes, as a study's two workers run its cells.
 
 - ``bound_seconds``: the certified bound of one episode (``suite.bounds.upper_bound``), the median
   over random start cells, on worlds from 8×8 to 19×19;
@@ -9,8 +11,9 @@ a study, measured on this machine, one core (``results/bench/costs.csv``).
 - ``play_robot_steps``: robot-steps per second of SSPG (exploring, ε = 0.1) and RW played many
   episodes at once by ``suite.episodes.play_baseline``, as the protocol study's baselines play
   their best-of-N episodes, on the same two worlds;
-- ``train_seconds``: each learner's training on the small world at two budgets, which gives a
-  fixed cost (building the model and its worlds) and a rate (robot-steps per second);
+- ``train_seconds``: each learner's training on each world at two budgets, which gives a fixed
+  cost (building the model and its worlds) and a rate (robot-steps per second); on the Fig. 4
+  world the budgets (20,000 and 80,000 robot-steps) are long enough that learning has started;
 - ``worker_start_seconds``: a fresh worker process importing what a cell runs;
 - ``cell_overhead_seconds``: what a cell costs beyond its work, from a study of trivial cells
   run whole with 2 workers (the start-up of both workers included, spread over its cells);
@@ -66,8 +69,11 @@ def _world_columns(config: EnvConfig) -> dict[str, int]:
 
 
 def bound_rows(quick: bool) -> list[dict]:
+    return _bound_rows(BOUND_WORLDS[:2] if quick else BOUND_WORLDS, quick)
+
+
+def _bound_rows(worlds, quick: bool) -> list[dict]:
     rows = []
-    worlds = BOUND_WORLDS[:2] if quick else BOUND_WORLDS
     for side, robots, pct in worlds:
         config = EnvConfig(height=side, width=side, n_robots=robots, budget_pct=pct)
         rng = np.random.default_rng(0)
@@ -100,101 +106,150 @@ def _trained(name: str, config: EnvConfig, quick: bool):
 
 
 def eval_rows(quick: bool) -> list[dict]:
-    rows = []
+    return [row for task in _eval_tasks(quick) for row in _measure(task)]
+
+
+def _eval_tasks(quick: bool) -> list[tuple]:
     worlds = (QUICK_SMALL,) if quick else (SMALL, WORLD)
-    for config in worlds:
-        for name in sorted(METHODS):
-            cls = METHODS[name]
-            world = config if cls.obs_modes is None else config.replace(obs_mode=cls.obs_modes[0])
-            method = _trained(name, world, quick)
-            episodes = 1 if quick or name in ("rollout", "search") else 4  # the planners: slow
-            start = time.perf_counter()
-            evaluate(world, method, episodes, seed=1)
-            seconds = time.perf_counter() - start
-            steps = episodes * world.robot_steps_per_episode
-            rows.append(
-                {
-                    "benchmark": "eval_robot_steps",
-                    "method": name,
-                    "seconds": seconds,
-                    "robot_steps": steps,
-                    "per_s": steps / seconds,
-                }
-                | _world_columns(world)
-            )
-    return rows
+    return [("eval", config, name, quick) for config in worlds for name in sorted(METHODS)]
+
+
+def _eval_row(config: EnvConfig, name: str, quick: bool) -> dict:
+    cls = METHODS[name]
+    world = config if cls.obs_modes is None else config.replace(obs_mode=cls.obs_modes[0])
+    method = _trained(name, world, quick)
+    # the planners are slow: the search 1 episode, the rollout 4 (a cell's one-off set-up spread
+    # as over a cell's episodes, not charged whole to one)
+    episodes = 1 if quick or name == "search" else 4
+    start = time.perf_counter()
+    evaluate(world, method, episodes, seed=1)
+    seconds = time.perf_counter() - start
+    steps = episodes * world.robot_steps_per_episode
+    return {
+        "benchmark": "eval_robot_steps",
+        "method": name,
+        "seconds": seconds,
+        "robot_steps": steps,
+        "per_s": steps / seconds,
+    } | _world_columns(world)
 
 
 def play_rows(quick: bool) -> list[dict]:
     """SSPG (ε = 0.1) and RW, ``play_baseline``'s batched episodes on each world."""
-    rows = []
-    for config in (QUICK_SMALL,) if quick else (SMALL, WORLD):
-        episodes = 4 if quick else 128
-        for name in BATCHED_BASELINES:
-            eps = [0.1] * episodes if name == "sspg" else None
-            start = time.perf_counter()
-            play_baseline(config, name, range(episodes), eps)
-            seconds = time.perf_counter() - start
-            steps = episodes * config.robot_steps_per_episode
-            rows.append(
-                {
-                    "benchmark": "play_robot_steps",
-                    "method": name,
-                    "seconds": seconds,
-                    "robot_steps": steps,
-                    "per_s": steps / seconds,
-                }
-                | _world_columns(config)
-            )
-    return rows
+    return [row for task in _play_tasks(quick) for row in _measure(task)]
+
+
+def _play_tasks(quick: bool) -> list[tuple]:
+    worlds = (QUICK_SMALL,) if quick else (SMALL, WORLD)
+    return [("play", config, name, quick) for config in worlds for name in BATCHED_BASELINES]
+
+
+def _play_row(config: EnvConfig, name: str, quick: bool) -> dict:
+    episodes = 4 if quick else 128
+    eps = [0.1] * episodes if name == "sspg" else None
+    start = time.perf_counter()
+    play_baseline(config, name, range(episodes), eps)
+    seconds = time.perf_counter() - start
+    steps = episodes * config.robot_steps_per_episode
+    return {
+        "benchmark": "play_robot_steps",
+        "method": name,
+        "seconds": seconds,
+        "robot_steps": steps,
+        "per_s": steps / seconds,
+    } | _world_columns(config)
 
 
 def train_rows(quick: bool) -> list[dict]:
     """Each learner on the small world and on the Fig. 4 world at two budgets: fixed seconds and
     robot-steps per second (``ppo_imitation`` on the small world only: its 64 rollout
-    demonstrations on 19×19 would take minutes)."""
-    rows = []
+    demonstrations on 19×19 would take minutes). On the Fig. 4 world the budgets are long enough
+    (20,000 and 80,000 robot-steps, or 150 and 600 episodes) that learning has started and the
+    rate is a paper cell's."""
+    return [row for task in _train_tasks(quick) for row in _measure(task)]
+
+
+def _train_tasks(quick: bool) -> list[tuple]:
+    tasks = []
     for config in (QUICK_SMALL,) if quick else (SMALL, WORLD):
-        rows += _train_rows(config, quick)
-    return rows
+        for name in sorted(n for n, c in METHODS.items() if c.learns):
+            if config == WORLD and "imitation" in learner_class(name).hyperparameters:
+                continue
+            tasks.append(("train", config, name, quick))
+    return tasks
 
 
-def _train_rows(config: EnvConfig, quick: bool) -> list[dict]:
-    rows = []
-    for name in sorted(n for n, c in METHODS.items() if c.learns):
-        if config == WORLD and "imitation" in learner_class(name).hyperparameters:
-            continue
-        cls = learner_class(name)
-        world = config if cls.obs_modes is None else config.replace(obs_mode=cls.obs_modes[0])
-        per_episode = world.robot_steps_per_episode
-        if hasattr(cls, "bench_budgets"):  # a learner whose every episode is slow
-            budgets = [Budget(episodes=e) for e in cls.bench_budgets]
-        elif cls.trains_in == "episodes":
-            budgets = [Budget(episodes=e) for e in ((4, 8) if quick else (20, 80))]
-        else:
-            budgets = [Budget(robot_steps=s) for s in ((512, 1024) if quick else (2000, 8000))]
-        options = getattr(cls, "bench_options", None)
-        points = []
-        for budget in budgets:
-            start = time.perf_counter()
-            learner = cls.train(world, budget, seed=0, hyperparameters=options)
-            seconds = time.perf_counter() - start
-            done = int(learner.info.get("timesteps", budget.to_robot_steps(world)))
-            points.append((done, seconds))
-        (s1, t1), (s2, t2) = points
-        per_step = max((t2 - t1) / max(s2 - s1, 1), 1e-9)
-        rows.append(
-            {
-                "benchmark": "train_seconds",
-                "method": name,
-                "seconds": max(t1 - s1 * per_step, 0.0),  # fixed: building the model, worlds
-                "robot_steps": s2,
-                "per_s": 1.0 / per_step,
-                "episode_robot_steps": per_episode,
-            }
-            | _world_columns(world)
-        )
-    return rows
+def _train_row(config: EnvConfig, name: str, quick: bool) -> dict:
+    cls = learner_class(name)
+    world = config if cls.obs_modes is None else config.replace(obs_mode=cls.obs_modes[0])
+    per_episode = world.robot_steps_per_episode
+    long = config == WORLD and not quick
+    if hasattr(cls, "bench_budgets"):  # a learner whose every episode is slow
+        budgets = [Budget(episodes=e) for e in cls.bench_budgets]
+    elif cls.trains_in == "episodes":
+        episodes = (4, 8) if quick else (150, 600) if long else (20, 80)
+        budgets = [Budget(episodes=e) for e in episodes]
+    else:
+        steps = (512, 1024) if quick else (20_000, 80_000) if long else (2000, 8000)
+        budgets = [Budget(robot_steps=s) for s in steps]
+    options = getattr(cls, "bench_options", None)
+    points = []
+    for budget in budgets:
+        start = time.perf_counter()
+        learner = cls.train(world, budget, seed=0, hyperparameters=options)
+        seconds = time.perf_counter() - start
+        done = int(learner.info.get("timesteps", budget.to_robot_steps(world)))
+        points.append((done, seconds))
+    (s1, t1), (s2, t2) = points
+    per_step = (t2 - t1) / max(s2 - s1, 1)
+    if per_step <= 0:  # the longer run was not slower (noise over a large fixed cost): no rate
+        per_step = t2 / max(s2, 1)  # of its own, the longer run's average rate
+    return {
+        "benchmark": "train_seconds",
+        "method": name,
+        "seconds": max(t1 - s1 * per_step, 0.0),  # fixed: building the model, worlds
+        "robot_steps": s2,
+        "per_s": 1.0 / per_step,
+        "episode_robot_steps": per_episode,
+    } | _world_columns(world)
+
+
+def _bound_tasks(quick: bool) -> list[tuple]:
+    return [("bound", world, quick) for world in (BOUND_WORLDS[:2] if quick else BOUND_WORLDS)]
+
+
+def _measure(task: tuple) -> list[dict]:
+    """One measurement: ("bound", world, quick), ("eval" | "play" | "train", config, method,
+    quick); its rows."""
+    kind, *args = task
+    if kind == "bound":
+        return _bound_rows([args[0]], args[1])
+    return [{"eval": _eval_row, "play": _play_row, "train": _train_row}[kind](*args)]
+
+
+def _worker() -> None:
+    from suite.threads import limit_threads
+
+    limit_threads()
+
+
+def measure_all(quick: bool) -> list[dict]:
+    """The bounds, evaluation, batched play and training figures. At paper scale they are
+    measured two at a time in two worker processes, as a study's two workers run its cells side
+    by side (one core each: a figure measured alone on an idle machine runs faster than the same
+    work in a study); the training first, the longest, so that the pairs stay full."""
+    tasks = _train_tasks(quick) + _eval_tasks(quick) + _play_tasks(quick) + _bound_tasks(quick)
+    if quick:
+        return [row for task in tasks for row in _measure(task)]
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    context = mp.get_context("spawn")
+    with ProcessPoolExecutor(2, mp_context=context, initializer=_worker) as pool:
+        found = list(pool.map(_measure, tasks))
+    order = {"bound_seconds": 0, "eval_robot_steps": 1, "play_robot_steps": 2, "train_seconds": 3}
+    rows = [row for rows in found for row in rows]
+    return sorted(rows, key=lambda r: order[r["benchmark"]])  # stable: each kind in task order
 
 
 def worker_start_row() -> dict:
@@ -302,7 +357,7 @@ def finish_row(methods: list[str], robots: list[int], budgets: list[str]) -> dic
 
 def run(quick: bool = False, out_dir: str | Path = "results/bench") -> pd.DataFrame:
     """Measure every part and write ``out_dir/costs.csv``; returns the table."""
-    rows = bound_rows(quick) + eval_rows(quick) + play_rows(quick) + train_rows(quick)
+    rows = measure_all(quick)
     start = worker_start_row()
     rows += [start, cell_overhead_row(quick, start["seconds"]), *finish_rows()]
     table = pd.DataFrame(rows)

@@ -19,6 +19,7 @@ from suite.labels import label_order, labels
 from suite.schema import config_columns
 from suite.study.checks import check_claim, make_figures
 from suite.study.claims import VERDICTS, claims_table
+from suite.study.spec import load_spec
 
 RNG = np.random.default_rng(0)
 
@@ -142,6 +143,44 @@ def test_scaling_tells_a_line_from_a_parabola():
     )
     few = check_claim("scaling", _scaling_rows(lambda n: 0.004 + 0.0015 * n, seeds=2))
     assert _verdicts(few, "grows linearly") == ["inconclusive", "inconclusive"]
+
+
+def _design_verdicts(robots, seeds, cv, shape, sims, rng):
+    """Verdicts of the scaling check on ``sims`` simulated runs of a design: seconds per episode
+    5 ms + 4 ms per robot (the record's measured level), or a parabola a + c·n² of the same rise
+    over the design's robot counts, each seed's time off by a factor 1 + cv·N(0, 1)."""
+    x = np.repeat(np.asarray(robots, float), seeds)
+    lo, hi = min(robots), max(robots)
+    if shape == "line":
+        mu = 0.005 + 0.004 * x
+    else:
+        c = 0.004 * (hi - lo) / (hi**2 - lo**2)
+        mu = 0.005 + 0.004 * lo + c * (x**2 - lo**2)
+    found = []
+    for _ in range(sims):
+        y = mu * (1 + cv * rng.standard_normal(len(x)))
+        rows = pd.DataFrame(
+            {"method": "mf_lstm_dqn", "obs_mode": "paper", "n_robots": x.astype(int)}
+            | {"seed": np.tile(np.arange(seeds), len(robots)), "seconds_per_episode": y}
+        )
+        found.append(check_claim("scaling", rows)[0]["verdict"])
+    return {v: found.count(v) / sims for v in ("confirmed", "refuted", "inconclusive")}
+
+
+def test_the_scaling_design_decides_at_the_noise_a_seed_has_alone():
+    """Fig. 3's design (the spec's robot counts and seeds), with each seed's time off by 5% (the
+    most a seed varies alone on the machine; 3–5% measured): a line is confirmed in most runs and
+    never refuted, a parabola of the same rise always refuted. The last record's design at the
+    noise it had (15%, timed beside other work) decides neither: why it was inconclusive."""
+    rng = np.random.default_rng(3)
+    scale = load_spec("scaling").scale(False)
+    robots, seeds = scale.robots, scale.seeds
+    line = _design_verdicts(robots, seeds, 0.05, "line", 200, rng)
+    assert line["confirmed"] >= 0.85 and line["refuted"] == 0
+    parabola = _design_verdicts(robots, seeds, 0.05, "parabola", 200, rng)
+    assert parabola["refuted"] == 1.0
+    old = _design_verdicts([1, 2, 3, 5, 7, 10], 5, 0.15, "line", 200, rng)
+    assert old["inconclusive"] >= 0.9
 
 
 def test_quadratic_share_is_zero_for_a_line_and_one_for_a_parabola():

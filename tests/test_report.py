@@ -252,3 +252,13 @@ def test_values_and_intervals():
     assert tables.interval({"ci_low": 1.2649, "ci_high": 4.2}) == "[1.26, 4.2]"
     assert tables.verdict_counts(CLAIMS) == "2 claim records: 1 inconclusive, 1 refuted"
     assert tables.legend(pd.DataFrame({"a": ["1", "2"]})) == ""
+
+
+def test_the_claims_table_shows_each_protocol_only_where_records_differ():
+    shared = [dict(c, protocol="random starts; 5 seeds") for c in CLAIMS]
+    assert "protocol" not in tables.claims_frame(shared).columns  # the study's, shown above
+    own = [dict(shared[0], protocol="the paper's: best of N"), shared[1]]
+    frame = tables.claims_frame(own)
+    assert frame["protocol"].tolist() == ["the paper's: best of N", "random starts; 5 seeds"]
+    detail = tables.detail_frame(own[0])
+    assert ["protocol", "the paper's: best of N"] in detail.values.tolist()

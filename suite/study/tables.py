@@ -104,7 +104,12 @@ def verdict_counts(records: list[dict[str, Any]]) -> str:
 
 
 def claims_frame(records: list[dict[str, Any]]) -> pd.DataFrame:
-    """One row a claim record: verdict, claim, value, its interval and the threshold, as text."""
+    """One row a claim record: verdict, claim, value, its interval and the threshold, as text;
+    and each record's protocol where the records do not all share one (the study's, shown above
+    the table)."""
+    columns = ["verdict", "claim", "value", "interval", "threshold"]
+    if len({r.get("protocol") for r in records}) > 1:
+        columns.append("protocol")
     return pd.DataFrame(
         [
             {
@@ -113,10 +118,11 @@ def claims_frame(records: list[dict[str, Any]]) -> pd.DataFrame:
                 "value": number(r["value"]),
                 "interval": interval(r["detail"]),
                 "threshold": number(r["threshold"]),
+                "protocol": r.get("protocol", ""),
             }
             for r in records
         ],
-        columns=["verdict", "claim", "value", "interval", "threshold"],
+        columns=columns,
     )
 
 
@@ -129,6 +135,8 @@ def detail_frame(record: Mapping[str, Any]) -> pd.DataFrame:
         (str(detail.get("interval", "interval")), interval(detail)),
         ("threshold", number(record["threshold"])),
     ]
+    if record.get("protocol"):
+        items.append(("protocol", str(record["protocol"])))
     items += [(k.replace("_", " "), value(v)) for k, v in detail.items() if k not in _SHOWN]
     return pd.DataFrame(items, columns=["", "value"])
 

@@ -303,6 +303,9 @@ def test_the_headline_shows_each_studys_named_claims_with_its_protocol(tmp_path)
         "5 seeds × 20 episodes"
     )
     assert "| Fig. 2 `uncertainty` |" in text and "*(not finished)*" in text
+    # claims made before records named their protocol: the spec's, with the record's seeds
+    (tmp_path / "distribution" / "meta.json").write_text(json.dumps({"seeds": 3}))
+    assert "; 3 seeds × 20 episodes |" in tool.headline(tmp_path)
     (tmp_path / "distribution" / "claims.json").write_text(json.dumps(claims[1:]))
     with pytest.raises(SystemExit, match="headline claim"):
         tool.headline(tmp_path)

@@ -132,13 +132,20 @@ def _value(claim: dict) -> str:
     return f"{_num(claim['value'])}{interval}"
 
 
-def protocol(spec: StudySpec, claims: list[dict] | None = None) -> str:
+def protocol(spec: StudySpec, claims: list[dict] | None = None, seeds: int | None = None) -> str:
     """Under which protocol a study's verdicts were reached: what its ``claims.json`` records,
     or, for a record made before claims recorded it, ``StudySpec.protocol`` without the budget
-    (which today's spec may have changed)."""
+    (which today's spec may have changed) and with the record's ``seeds`` (its ``meta.json``'s)."""
     if claims and "protocol" in claims[0]:
         return str(claims[0]["protocol"])
-    return spec.protocol(budget=claims is None)
+    return spec.protocol(budget=claims is None, seeds=seeds)
+
+
+def _seeds(folder: Path) -> int | None:
+    """The seeds a finished study of the record ran (its ``meta.json``), or None."""
+    path = folder / "meta.json"
+    seeds = json.loads(path.read_text()).get("seeds") if path.is_file() else None
+    return None if seeds is None else int(seeds)
 
 
 def tables(results: Path) -> str:
@@ -168,7 +175,7 @@ def tables(results: Path) -> str:
         shown = None  # a row names its protocol where it differs from the row above's
         for i, claim in enumerate(claims):
             first = f"{figure} `{name}`" if not spec.figure else spec.figure
-            this = protocol(spec, [claim])
+            this = protocol(spec, [claim], meta.get("seeds"))
             claims_rows.append(
                 f"| {first if i == 0 else ''} | {spec.claim if i == 0 else ''} | "
                 f"{this if this != shown else ''} | "
@@ -265,7 +272,7 @@ def headline(results: Path) -> str:
             claim = by_text.get(text)
             if claim is None and not declared:
                 raise SystemExit(f"{name}: headline claim {text!r} is not in {path}")
-            this = protocol(spec, [claim] if claim else found)
+            this = protocol(spec, [claim] if claim else found, _seeds(results / name))
             cell = this if this != shown else ""
             shown = this
             if claim is None:

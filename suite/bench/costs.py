@@ -123,10 +123,14 @@ def _eval_row(config: EnvConfig, name: str, quick: bool) -> dict:
     episodes = 1 if quick or name == "search" else 4
     start = time.perf_counter()
     evaluate(world, method, episodes, seed=1)
-    seconds = time.perf_counter() - start
+    return _rate_row("eval_robot_steps", name, world, time.perf_counter() - start, episodes)
+
+
+def _rate_row(benchmark: str, name: str, world: EnvConfig, seconds: float, episodes: int) -> dict:
+    """A row of robot-steps per second: ``episodes`` whole episodes of ``world`` in ``seconds``."""
     steps = episodes * world.robot_steps_per_episode
     return {
-        "benchmark": "eval_robot_steps",
+        "benchmark": benchmark,
         "method": name,
         "seconds": seconds,
         "robot_steps": steps,
@@ -149,15 +153,7 @@ def _play_row(config: EnvConfig, name: str, quick: bool) -> dict:
     eps = [0.1] * episodes if name == "sspg" else None
     start = time.perf_counter()
     play_baseline(config, name, range(episodes), eps)
-    seconds = time.perf_counter() - start
-    steps = episodes * config.robot_steps_per_episode
-    return {
-        "benchmark": "play_robot_steps",
-        "method": name,
-        "seconds": seconds,
-        "robot_steps": steps,
-        "per_s": steps / seconds,
-    } | _world_columns(config)
+    return _rate_row("play_robot_steps", name, config, time.perf_counter() - start, episodes)
 
 
 def train_rows(quick: bool) -> list[dict]:

@@ -305,18 +305,13 @@ def cell_cost(cell: dict[str, Any], rates: Rates) -> CellCost:
             seconds += found + _demonstrations(cell, config, rates)
         else:
             missing.append(f"{method} training (learners.csv, costs.csv)")
-    for world, steps in evaluated:
-        rate = rates.eval_rate(method, world)
-        if rate is not None:
-            seconds += steps / rate
-        elif f"{method} evaluation (costs.csv, env.csv)" not in missing:
-            missing.append(f"{method} evaluation (costs.csv, env.csv)")
-    for world, steps in played:
-        rate = rates.play_rate(method, world)
-        if rate is not None:
-            seconds += steps / rate
-        elif f"{method} evaluation (costs.csv, env.csv)" not in missing:
-            missing.append(f"{method} evaluation (costs.csv, env.csv)")
+    for parts, rate_of in ((evaluated, rates.eval_rate), (played, rates.play_rate)):
+        for world, steps in parts:
+            rate = rate_of(method, world)
+            if rate is not None:
+                seconds += steps / rate
+            elif f"{method} evaluation (costs.csv, env.csv)" not in missing:
+                missing.append(f"{method} evaluation (costs.csv, env.csv)")
     seconds += rates.cell_overhead
     return CellCost(train_steps, eval_steps, None if missing else seconds, missing, bounds)
 

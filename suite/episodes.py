@@ -135,7 +135,7 @@ def _play_batch(
     worlds = VectorisedWorlds(config, len(seeds))
     worlds.reset(seeds)
     rngs = [method_rng(s) for s in seeds]
-    tie_tol = make("sspg", config).tie_tol  # SSPG's default, as run_episode's SSPG has it
+    tie_tol = make("sspg", config).tie_tol  # type: ignore[attr-defined]  # SSPG's default
 
     def sspg(i: int, gains: np.ndarray, on: np.ndarray) -> np.ndarray:
         # SharedStatePredictiveGreedy.act's draws, world by world

@@ -267,12 +267,13 @@ def headline(results: Path) -> str:
             continue
         found = json.loads(path.read_text())
         by_text = {c["claim"]: c for c in found}
+        seeds = _seeds(results / name)
         shown = None  # a row names its protocol where it differs from the row above's
         for i, text in enumerate(spec.headline):
             claim = by_text.get(text)
             if claim is None and not declared:
                 raise SystemExit(f"{name}: headline claim {text!r} is not in {path}")
-            this = protocol(spec, [claim] if claim else found, _seeds(results / name))
+            this = protocol(spec, [claim] if claim else found, seeds)
             cell = this if this != shown else ""
             shown = this
             if claim is None:

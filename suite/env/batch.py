@@ -258,7 +258,7 @@ class VectorisedWorlds(WorldBatch):
 
         ``choose(i, gains, on_grid)`` ((E, 8) each) gives robot i's move in every world, placed
         before robot i + 1's gains are computed: deterministic SSPG's (``greedy_choice``) by
-        default; ``play_sequential`` hands it SSPG with random ties and ε-exploration."""
+        default; ``suite.episodes.play_baseline`` hands it SSPG with random ties and ε-exploration."""
         cfg, n, e = self.config, self.config.n_robots, self.n_worlds
         cells, ok = move_targets(cfg, self._positions)  # (E, n, 8)
         if self._timestep >= self.budget:  # nothing left to plan: the gains input's

@@ -262,3 +262,22 @@ def test_the_claims_table_shows_each_protocol_only_where_records_differ():
     assert frame["protocol"].tolist() == ["the paper's: best of N", "random starts; 5 seeds"]
     detail = tables.detail_frame(own[0])
     assert ["protocol", "the paper's: best of N"] in detail.values.tolist()
+
+
+def test_a_record_over_settings_reads_as_a_count_not_a_bare_number():
+    """A "for more than three robots, in every setting" record's value is a count of settings:
+    the table says how many of how many were confirmed, refuted and inconclusive."""
+    summary = {
+        "claim": "beats SSPG for more than three robots, in every setting",
+        "statistic": "settings confirmed",
+        "value": 0,
+        "threshold": 6,
+        "verdict": "inconclusive",
+        "detail": {"refuted_settings": 2, "inconclusive_settings": 4},
+    }
+    row = tables.claims_frame([summary, CLAIMS[0]]).iloc[0]
+    assert row["value"] == "0 of 6 confirmed, 2 refuted, 4 inconclusive"
+    assert row["threshold"] == "all 6" and row["interval"] == "—"
+    other = tables.claims_frame([CLAIMS[0]]).iloc[0]
+    assert other["value"] == tables.number(CLAIMS[0]["value"])
+    assert tables.settings_count(CLAIMS[0]) == ""

@@ -115,14 +115,30 @@ def claims_frame(records: list[dict[str, Any]]) -> pd.DataFrame:
             {
                 "verdict": VERDICT_MARK.get(r["verdict"], r["verdict"]),
                 "claim": r["claim"],
-                "value": number(r["value"]),
+                "value": settings_count(r) or number(r["value"]),
                 "interval": interval(r["detail"]),
-                "threshold": number(r["threshold"]),
+                "threshold": (
+                    f"all {number(r['threshold'])}" if settings_count(r) else number(r["threshold"])
+                ),
                 "protocol": r.get("protocol", ""),
             }
             for r in records
         ],
         columns=columns,
+    )
+
+
+def settings_count(record: Mapping[str, Any]) -> str:
+    """A record that summarises a claim over its settings (``value`` of ``threshold`` settings
+    confirmed, ``refuted_settings`` and ``inconclusive_settings`` in its detail) as text: ``2 of 6
+    confirmed, 1 refuted, 3 inconclusive``; ``""`` for any other record."""
+    detail = record.get("detail", {})
+    if "refuted_settings" not in detail or "inconclusive_settings" not in detail:
+        return ""
+    return (
+        f"{number(record['value'])} of {number(record['threshold'])} confirmed, "
+        f"{number(detail['refuted_settings'])} refuted, "
+        f"{number(detail['inconclusive_settings'])} inconclusive"
     )
 
 

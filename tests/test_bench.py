@@ -62,3 +62,29 @@ def test_bench_costs_quick_writes_what_the_dry_run_reads(tmp_path):
     assert set(rates.play) == {"sspg", "rw"}
     assert rates.worker_start > 0 and rates.finish > 0
     assert costs.format_table(table)
+
+
+def test_the_costs_bench_times_training_at_the_comparisons_team_sizes():
+    """A learner's rate per robot-step depends on the team (an SB3 learner steps 4 worlds × n
+    robots at once): at paper scale each learner is timed on the Fig. 4 grid with 3, 7 and 10
+    robots at the long budgets, and the dry run costs a cell by the team nearest its own."""
+    from suite.bench import costs
+    from suite.env import EnvConfig
+    from suite.study.dryrun import Rates
+
+    tasks = costs._train_tasks(quick=False)
+    grids = {(t[1].height, t[1].n_robots) for t in tasks}
+    assert grids == {(10, 3), (19, 3), (19, 7), (19, 10)}
+    for robots in (3, 7, 10):
+        timed = {t[2] for t in tasks if t[1].height == 19 and t[1].n_robots == robots}
+        assert "mf_lstm_dqn" in timed and "dqn" in timed and "ppo_imitation" not in timed
+    assert {t[1] for t in costs._train_tasks(quick=True)} == {costs.QUICK_SMALL}
+    # the dry run: a 3- or 4-robot cell at 3 robots' rate, 5–8 at 7's, 9 or more at 10's
+    world = {n: EnvConfig(height=19, width=19, n_robots=n, budget_pct=40.0) for n in (3, 7, 10)}
+    per_s = {3: 1000.0, 7: 2000.0, 10: 4000.0}
+    rates = Rates(
+        train_costs={"dqn": {(19, 19, n, world[n].budget_moves): (0.0, per_s[n]) for n in per_s}}
+    )
+    for robots, expected in ((3, 3), (4, 3), (5, 7), (8, 7), (9, 10), (10, 10)):
+        config = EnvConfig(height=19, width=19, n_robots=robots, budget_pct=40.0)
+        assert rates.train_seconds("dqn", 4000, config) == pytest.approx(4000 / per_s[expected])

@@ -13,7 +13,13 @@ time in two worker processes, as a study's two workers run its cells.
   their best-of-N episodes, on the same two worlds;
 - ``train_seconds``: each learner's training on each world at two budgets, which gives a fixed
   cost (building the model and its worlds) and a rate (robot-steps per second); on the Fig. 4
-  world the budgets (20,000 and 80,000 robot-steps) are long enough that learning has started;
+  world the budgets (20,000 and 80,000 robot-steps) are long enough that learning has started.
+  The Fig. 4 grid is timed with 3, 7 and 10 robots (the comparison's smallest, middle and
+  largest teams): a learner's rate per robot-step depends on the team size (an SB3 learner steps
+  4 worlds × n robots at once, so DQN and QR-DQN take a gradient step every 4n robot-steps: the
+  remade comparison's cells at 3 robots took 2.7× (DQN), 2.1× (QR-DQN) and 1.7× (PPO) as long
+  as cells at 7, MF-LSTM-DQN's 0.85×), and the dry run takes the figure of the team nearest a
+  cell's;
 - ``worker_start_seconds``: a fresh worker process importing what a cell runs;
 - ``cell_overhead_seconds``: what a cell costs beyond its work, from a study of trivial cells
   run whole with 2 workers (the start-up of both workers included, spread over its cells);
@@ -48,6 +54,9 @@ from suite.methods import learner as learner_class
 SMALL = EnvConfig(height=10, width=10, n_robots=3, budget_pct=40.0)
 WORLD = EnvConfig(height=19, width=19, n_robots=7, budget_pct=40.0)
 QUICK_SMALL = EnvConfig(height=6, width=6, n_robots=2, budget=4)
+#: the worlds each learner's training is timed on at paper scale: the small world, and the Fig. 4
+#: grid with the comparison's smallest, middle and largest teams (long budgets on that grid)
+TRAIN_WORLDS = (SMALL, WORLD.replace(n_robots=3), WORLD, WORLD.replace(n_robots=10))
 #: the worlds the bound is timed on: (side, robots, budget percent)
 BOUND_WORLDS = (
     (8, 3, 40.0),
@@ -157,19 +166,19 @@ def _play_row(config: EnvConfig, name: str, quick: bool) -> dict:
 
 
 def train_rows(quick: bool) -> list[dict]:
-    """Each learner on the small world and on the Fig. 4 world at two budgets: fixed seconds and
-    robot-steps per second (``ppo_imitation`` on the small world only: its 64 rollout
-    demonstrations on 19×19 would take minutes). On the Fig. 4 world the budgets are long enough
-    (20,000 and 80,000 robot-steps, or 150 and 600 episodes) that learning has started and the
-    rate is a paper cell's."""
+    """Each learner on the small world and on the Fig. 4 grid with 3, 7 and 10 robots
+    (``TRAIN_WORLDS``) at two budgets: fixed seconds and robot-steps per second
+    (``ppo_imitation`` on the small world only: its 64 rollout demonstrations on 19×19 would take
+    minutes). On the Fig. 4 grid the budgets are long enough (20,000 and 80,000 robot-steps, or
+    150 and 600 episodes) that learning has started and the rate is a paper cell's."""
     return [row for task in _train_tasks(quick) for row in _measure(task)]
 
 
 def _train_tasks(quick: bool) -> list[tuple]:
     tasks = []
-    for config in (QUICK_SMALL,) if quick else (SMALL, WORLD):
+    for config in (QUICK_SMALL,) if quick else TRAIN_WORLDS:
         for name in sorted(n for n, c in METHODS.items() if c.learns):
-            if config == WORLD and "imitation" in learner_class(name).hyperparameters:
+            if config != SMALL and "imitation" in learner_class(name).hyperparameters:
                 continue
             tasks.append(("train", config, name, quick))
     return tasks
@@ -179,7 +188,7 @@ def _train_row(config: EnvConfig, name: str, quick: bool) -> dict:
     cls = learner_class(name)
     world = config if cls.obs_modes is None else config.replace(obs_mode=cls.obs_modes[0])
     per_episode = world.robot_steps_per_episode
-    long = config == WORLD and not quick
+    long = config.n_cells == WORLD.n_cells and not quick  # the Fig. 4 grid, any team
     if hasattr(cls, "bench_budgets"):  # a learner whose every episode is slow
         budgets = [Budget(episodes=e) for e in cls.bench_budgets]
     elif cls.trains_in == "episodes":

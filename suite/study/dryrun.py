@@ -9,9 +9,10 @@ The estimate is a cost model built from the bench figures of ``python -m suite.b
 shipped with the package (``suite/data/bench/``). Each figure is taken from the bench world
 nearest the cell's (by grid cells and robots):
 
-- training a learner (``costs.csv``'s ``train_seconds`` on a small world, ``learners.csv`` on the
-  Fig. 4 world): a fixed cost (building the model and its worlds) and the cell's training
-  robot-steps at the learner's rate; a convergence cell trains MF-LSTM-DQN for its training
+- training a learner (``costs.csv``'s ``train_seconds`` of the nearest bench world: a small world
+  and the Fig. 4 grid with 3, 7 and 10 robots; else ``learners.csv``'s rate on the Fig. 4 world):
+  a fixed cost (building the model and its worlds) and the cell's training robot-steps at the
+  learner's rate; a convergence cell trains MF-LSTM-DQN for its training
   episodes, a scaling cell for its warm-up and timed episodes;
 - evaluating (``costs.csv``'s ``eval_robot_steps``, else ``env.csv``): the cell's evaluation
   robot-steps (episodes × robots × moves, once per evaluated checkpoint and per team size it is

@@ -3,7 +3,8 @@ run's estimate of it at today's bench figures, by method, input and team size.
 
     python tools/estimate_vs_real.py STUDY [--results remake/results] [--by n_robots]
 
-Only finished cells are read, so it runs while the study does. The estimate is
+Only cells whose marker and rows are both stored are read (the store writes the marker last), so
+it runs while the study does. The estimate is
 ``suite.study.dryrun.cell_cost``'s, without the certified bounds (the cells of one world, seed
 and episode share them) and without a study's start-up and report; the real time is the cell's
 own, bounds included. Ratios above 1 are cells the dry run underestimates.
@@ -32,7 +33,7 @@ def table(study: str, results: Path, by: str = "n_robots") -> pd.DataFrame:
     for path in sorted(folder.glob("*.json")):
         stored = json.loads(path.read_text())
         if not (folder / f"{path.stem}.csv.gz").is_file():
-            continue  # a cell being written
+            continue  # a damaged cell: the store writes its rows before its marker
         cell = stored["cell"]
         world = cell["world"]
         if by not in world and by not in cell:

@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 
 from suite.study.spec import StudySpec, load_spec, record_studies
-from suite.study.tables import VERDICT_MARK
+from suite.study.tables import VERDICT_MARK, settings_count
 from suite.study.tables import number as _num  # the reports' numbers: 3 significant figures
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -117,13 +117,10 @@ def _summaries(claims: list[dict]) -> list[dict]:
 
 def _value(claim: dict) -> str:
     """A claim's value and interval; for a summary, how its settings came out."""
+    count = settings_count(claim, "settings confirmed")
+    if count:
+        return count
     detail = claim.get("detail", {})
-    if "refuted_settings" in detail:
-        return (
-            f"{claim['value']:,} of {claim['threshold']:,} settings confirmed, "
-            f"{detail['refuted_settings']:,} refuted, {detail['inconclusive_settings']:,} "
-            "inconclusive"
-        )
     interval = (
         f" [{_num(detail['ci_low'])}, {_num(detail['ci_high'])}]"
         if "ci_low" in detail and "ci_high" in detail

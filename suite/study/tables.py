@@ -110,33 +110,32 @@ def claims_frame(records: list[dict[str, Any]]) -> pd.DataFrame:
     columns = ["verdict", "claim", "value", "interval", "threshold"]
     if len({r.get("protocol") for r in records}) > 1:
         columns.append("protocol")
-    return pd.DataFrame(
-        [
+    rows = []
+    for r in records:
+        count = settings_count(r)
+        rows.append(
             {
                 "verdict": VERDICT_MARK.get(r["verdict"], r["verdict"]),
                 "claim": r["claim"],
-                "value": settings_count(r) or number(r["value"]),
+                "value": count or number(r["value"]),
                 "interval": interval(r["detail"]),
-                "threshold": (
-                    f"all {number(r['threshold'])}" if settings_count(r) else number(r["threshold"])
-                ),
+                "threshold": f"all {number(r['threshold'])}" if count else number(r["threshold"]),
                 "protocol": r.get("protocol", ""),
             }
-            for r in records
-        ],
-        columns=columns,
-    )
+        )
+    return pd.DataFrame(rows, columns=columns)
 
 
-def settings_count(record: Mapping[str, Any]) -> str:
+def settings_count(record: Mapping[str, Any], confirmed: str = "confirmed") -> str:
     """A record that summarises a claim over its settings (``value`` of ``threshold`` settings
     confirmed, ``refuted_settings`` and ``inconclusive_settings`` in its detail) as text: ``2 of 6
-    confirmed, 1 refuted, 3 inconclusive``; ``""`` for any other record."""
+    confirmed, 1 refuted, 3 inconclusive`` (``confirmed`` names the first count: docs/RECORD.md
+    writes "settings confirmed"); ``""`` for any other record."""
     detail = record.get("detail", {})
     if "refuted_settings" not in detail or "inconclusive_settings" not in detail:
         return ""
     return (
-        f"{number(record['value'])} of {number(record['threshold'])} confirmed, "
+        f"{number(record['value'])} of {number(record['threshold'])} {confirmed}, "
         f"{number(detail['refuted_settings'])} refuted, "
         f"{number(detail['inconclusive_settings'])} inconclusive"
     )

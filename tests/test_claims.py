@@ -18,6 +18,7 @@ from suite.env import EnvConfig
 from suite.labels import label_order, labels
 from suite.schema import config_columns
 from suite.study.checks import check_claim, make_figures
+from suite.study.checks.scaling import QUADRATIC_LIMIT, curve_shape, scaling_verdict
 from suite.study.claims import VERDICTS, claims_table
 from suite.study.spec import load_spec
 
@@ -111,12 +112,13 @@ def test_uncertainty_orders_stages_by_episodes_not_label_text():
 
 
 # ---------------------------------------------------------------------------------- Fig. 3
-def _scaling_rows(f, seeds=3, noise=0.02):
+def _scaling_rows(f, seeds=3, noise=0.02, rng=None):
+    rng = RNG if rng is None else rng
     rows = []
     for mode in ("paper", "local"):
         for n in (1, 2, 3, 5, 7, 10):
             for seed in range(seeds):
-                y = f(n) * (1 + noise * RNG.standard_normal())
+                y = f(n) * (1 + noise * rng.standard_normal())
                 rows.append(
                     dict(
                         method="mf_lstm_dqn",
@@ -143,6 +145,29 @@ def test_scaling_tells_a_line_from_a_parabola():
     )
     few = check_claim("scaling", _scaling_rows(lambda n: 0.004 + 0.0015 * n, seeds=2))
     assert _verdicts(few, "grows linearly") == ["inconclusive", "inconclusive"]
+    assert "no bend" in line[0]["detail"]["shape"]
+    assert "above a line" in parabola[0]["detail"]["shape"]
+
+
+def test_scaling_is_one_sided_a_curve_below_a_line_meets_it_one_above_does_not():
+    """Fig. 3's claim is one of scalability (no faster than a line): a curve that bends below a
+    line (a robot costs less in a larger team) is confirmed and says it bends below; one that
+    bends above by more than the limit's share of the rise is refuted; an interval across the
+    limit decides nothing."""
+    rng = np.random.default_rng(5)  # its own draws: the module's RNG feeds later tests
+    concave = check_claim("scaling", _scaling_rows(lambda n: 0.004 + 0.004 * np.sqrt(n), rng=rng))
+    assert _verdicts(concave, "grows linearly") == ["confirmed", "confirmed"]
+    assert concave[0]["value"] < -0.2 and "below a line" in concave[0]["detail"]["shape"]
+    convex_rows = _scaling_rows(lambda n: 0.004 + 0.001 * n + 0.0004 * n**2, rng=rng)
+    convex = check_claim("scaling", convex_rows)
+    assert _verdicts(convex, "grows linearly") == ["refuted", "refuted"]
+    assert convex[0]["detail"]["ci_low"] > QUADRATIC_LIMIT
+    assert scaling_verdict(-0.9, 0.19, 3) == "confirmed"
+    assert scaling_verdict(0.21, 0.9, 3) == "refuted"
+    assert scaling_verdict(0.1, 0.3, 3) == "inconclusive"
+    assert scaling_verdict(-0.5, 0.1, 2) == "inconclusive"
+    assert scaling_verdict(float("nan"), float("nan"), 8) == "inconclusive"
+    assert "no bend" in curve_shape(-0.1, 0.1)
 
 
 def _design_verdicts(robots, seeds, cv, shape, sims, rng):
@@ -176,11 +201,11 @@ def test_the_scaling_design_decides_at_the_noise_a_seed_has_alone():
     scale = load_spec("scaling").scale(False)
     robots, seeds = scale.robots, scale.seeds
     line = _design_verdicts(robots, seeds, 0.05, "line", 200, rng)
-    assert line["confirmed"] >= 0.85 and line["refuted"] == 0
+    assert line["confirmed"] >= 0.9 and line["refuted"] == 0
     parabola = _design_verdicts(robots, seeds, 0.05, "parabola", 200, rng)
     assert parabola["refuted"] == 1.0
     old = _design_verdicts([1, 2, 3, 5, 7, 10], 5, 0.15, "line", 200, rng)
-    assert old["inconclusive"] >= 0.9
+    assert old["inconclusive"] >= 0.8 and old["confirmed"] <= 0.2
 
 
 def test_quadratic_share_is_zero_for_a_line_and_one_for_a_parabola():

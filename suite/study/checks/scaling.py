@@ -40,8 +40,35 @@ from suite.style import point_kwargs  # noqa: E402
 # ------------------------------------------------------------------------------ claims
 
 
-#: Fig. 3's "approximately linear": the quadratic term makes at most this share of the rise
+#: Fig. 3's "approximately linear, a favorable scalability result": the quadratic term makes at
+#: most this share of the rise. The claim is one of scalability (the cost grows no faster than a
+#: line, O(n)), so the test is one-sided, as Fig. 2's "comparable to SSPG" (≥ 90% of it) is: a
+#: curve that bends below a line (each robot costs a little less in a larger team) meets it, one
+#: that bends above it by more than this share does not. Which way the curve bends is reported
+#: beside the verdict (``shape``).
 QUADRATIC_LIMIT = 0.2
+
+
+def scaling_verdict(q_low: float, q_high: float, fewest_seeds: int) -> str:
+    """Fig. 3's verdict from the quadratic share's interval: confirmed if it lies wholly below
+    ``QUADRATIC_LIMIT``, refuted if wholly above, inconclusive otherwise or with < 3 seeds per
+    robot count."""
+    if fewest_seeds < 3 or not (np.isfinite(q_low) and np.isfinite(q_high)):
+        return "inconclusive"
+    if q_high < QUADRATIC_LIMIT:
+        return "confirmed"
+    if q_low > QUADRATIC_LIMIT:
+        return "refuted"
+    return "inconclusive"
+
+
+def curve_shape(q_low: float, q_high: float) -> str:
+    """Which way the fitted curve bends, from the quadratic share's interval (0: a line)."""
+    if q_high < 0:
+        return "bends below a line (sub-linear: a robot costs less in a larger team)"
+    if q_low > 0:
+        return "bends above a line (super-linear: a robot costs more in a larger team)"
+    return "no bend either way that the interval can tell from a line"
 
 
 def claims(rows: pd.DataFrame) -> list[dict[str, Any]]:
@@ -52,14 +79,7 @@ def claims(rows: pd.DataFrame) -> list[dict[str, Any]]:
         y = sub["seconds_per_episode"].to_numpy(float)
         fit = quadratic_share(x, y)
         fewest = int(sub.groupby("n_robots")["seed"].nunique().min())
-        if fewest < 3:
-            verdict = "inconclusive"
-        elif fit["q_low"] > -QUADRATIC_LIMIT and fit["q_high"] < QUADRATIC_LIMIT:
-            verdict = "confirmed"
-        elif fit["q_low"] > QUADRATIC_LIMIT or fit["q_high"] < -QUADRATIC_LIMIT:
-            verdict = "refuted"
-        else:
-            verdict = "inconclusive"
+        verdict = scaling_verdict(fit["q_low"], fit["q_high"], fewest)
         out.append(
             record(
                 f"Training time per episode of {label_of('mf_lstm_dqn', mode)} grows linearly "
@@ -73,8 +93,10 @@ def claims(rows: pd.DataFrame) -> list[dict[str, Any]]:
                 ci_low=fit["q_low"],
                 ci_high=fit["q_high"],
                 interval="95% t-interval (delta method, n − 3 dof)",
-                rule=f"confirmed if the interval lies within ±{QUADRATIC_LIMIT}, refuted if it "
-                f"lies wholly outside, with ≥ 3 seeds per robot count",
+                rule=f"confirmed if the interval lies wholly below {QUADRATIC_LIMIT} (the cost grows "
+                f"no faster than a line), refuted if it lies wholly above, with ≥ 3 seeds per "
+                "robot count",
+                shape=curve_shape(fit["q_low"], fit["q_high"]),
                 seeds_per_robot_count=fewest,
                 slope_s_per_robot=fit["slope"],
                 intercept_s=fit["intercept"],

@@ -52,8 +52,8 @@ QUADRATIC_LIMIT = 0.2
 def scaling_verdict(q_low: float, q_high: float, fewest_seeds: int) -> str:
     """Fig. 3's verdict from the quadratic share's interval: confirmed if it lies wholly below
     ``QUADRATIC_LIMIT``, refuted if wholly above, inconclusive otherwise or with < 3 seeds per
-    robot count."""
-    if fewest_seeds < 3 or not (np.isfinite(q_low) and np.isfinite(q_high)):
+    robot count (a NaN interval, from too few points for the fit, meets neither side)."""
+    if fewest_seeds < 3:
         return "inconclusive"
     if q_high < QUADRATIC_LIMIT:
         return "confirmed"

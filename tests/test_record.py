@@ -1,5 +1,5 @@
 """The committed record (``results/NAME/`` and ``reports/NAME.*`` of the studies ``all`` runs):
-paper scale, every stored cell verified against today's code by its fingerprint, under 112 MiB,
+paper scale, every stored cell verified against today's code by its fingerprint, under ``LIMIT``,
 and ``docs/RECORD.md`` and the README's headline are the pages the record tool makes of it.
 
 A remake of the record that spans several sessions is committed as it goes under ``remake/``
@@ -25,7 +25,7 @@ RECORDS = [
     pytest.param(ROOT / "remake" / "results", ROOT / "remake" / "reports", id="remake"),
 ]
 #: the record's size limit (rows and cells are stored compressed); raise it only with a reason
-#: in the CHANGELOG (112 MiB since issue 32: the remade record is about 90 MiB, see there)
+#: in the CHANGELOG (raised to 112 MiB by issue 32, where it says why)
 LIMIT = 112 * 2**20
 
 

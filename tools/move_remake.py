@@ -27,7 +27,7 @@ from suite.study.spec import expand, load_spec, record_studies
 
 ROOT = Path(__file__).resolve().parents[1]
 #: the bench's files, made by ``python -m suite.bench`` into ``results/bench``
-BENCH = ("env.csv", "learners.csv", "scaling.csv")
+BENCH = ("env.csv", "learners.csv", "scaling.csv", "costs.csv")
 
 
 def expected_fingerprints() -> dict[str, str]:

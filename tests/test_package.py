@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 from conftest import TINY_SPEC
 
+from suite.bench import FILES as BENCH_FILES
 from suite.study.baseline import BASELINE
 from suite.study.dryrun import BENCH_DIR
 from suite.study.spec import STUDIES_DIR
@@ -26,7 +27,7 @@ pytestmark = [
 
 
 def test_the_shipped_bench_figures_are_those_of_results_bench():
-    for name in ("env.csv", "learners.csv", "scaling.csv", "costs.csv"):
+    for name in BENCH_FILES:
         checkout = (REPO / "results" / "bench" / name).read_bytes()
         assert (BENCH_DIR / name).read_bytes() == checkout, (
             f"suite/data/bench/{name} differs from results/bench/{name}: after a bench run, "
@@ -58,9 +59,7 @@ def test_the_wheel_holds_studies_baseline_bench_and_licence(wheel):
     studies = {f"suite/studies/{p.name}" for p in STUDIES_DIR.glob("*.toml")}
     assert len(studies) >= 6 and studies <= names
     assert "suite/data/regression/baseline.json" in names
-    assert {
-        f"suite/data/bench/{n}" for n in ("env.csv", "learners.csv", "scaling.csv", "costs.csv")
-    } <= names
+    assert {f"suite/data/bench/{n}" for n in BENCH_FILES} <= names
     assert any(n.split("/")[0].endswith(".dist-info") and n.endswith("/LICENSE") for n in names)
     assert not any(n.startswith(("results/", "reports/", "studies/", "tests/")) for n in names)
 

@@ -22,12 +22,13 @@ import shutil
 import sys
 from pathlib import Path
 
+from suite.bench import FILES
 from suite.study.fingerprint import study_fingerprints
 from suite.study.spec import expand, load_spec, record_studies
 
 ROOT = Path(__file__).resolve().parents[1]
 #: the bench's files, made by ``python -m suite.bench`` into ``results/bench``
-BENCH = ("env.csv", "learners.csv", "scaling.csv", "costs.csv")
+BENCH = FILES
 
 
 def expected_fingerprints() -> dict[str, str]:

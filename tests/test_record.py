@@ -8,6 +8,8 @@ the same checks hold there, so a damaged, stale or foreign cell cannot be commit
 
 import importlib.util
 import json
+import shutil
+import subprocess
 from pathlib import Path
 
 import pandas as pd
@@ -131,6 +133,50 @@ def _check_cells(results):
             _made_by_its_meta(results, name)
             bad = {k: w for k, w in bad.items() if not w.startswith(STALE)}
         assert not bad, f"{name}: {len(bad)} stored cells do not verify: {bad}"
+
+
+def _missing(results):
+    """The studies of the record with no finished results in ``results``: the record checks
+    look at the finished ones, so a study missing from a commit would otherwise pass unseen."""
+    return [n for n in record_studies() if n not in _finished(results)]
+
+
+def _ignored(root, names):
+    """The files of the record's studies (``results/NAME/``, ``reports/NAME.*``) that
+    ``root``'s .gitignore keeps out of a commit."""
+    paths = [p for n in names for p in (f"results/{n}/claims.json", f"reports/{n}.html")]
+    done = subprocess.run(
+        ["git", "check-ignore", "--no-index", *paths], cwd=root, capture_output=True, text=True
+    )
+    assert done.returncode in (0, 1), done.stderr  # 0: some are ignored, 1: none
+    return done.stdout.split()
+
+
+def test_every_study_of_the_record_is_in_it_and_none_is_kept_out_of_a_commit():
+    if not _pending(RESULTS):
+        assert not _missing(RESULTS), f"studies of the record not in results/: {_missing(RESULTS)}"
+    if shutil.which("git") is None or not (ROOT / ".git").exists():
+        pytest.skip("not a git checkout")
+    ignored = _ignored(ROOT, record_studies())
+    assert not ignored, f".gitignore keeps {ignored} out of the record (add !results/NAME/)"
+
+
+def test_a_missing_or_ignored_study_is_found(tmp_path):
+    """Both checks above, on a copy: one study's results gone, one study's folder ignored."""
+    names = record_studies()
+    results = tmp_path / "results"
+    for name in names[1:]:
+        (results / name).mkdir(parents=True)
+        (results / name / "claims.json").write_text("[]")
+    assert _missing(results) == names[:1]
+    if shutil.which("git") is None:
+        pytest.skip("no git")
+    subprocess.run(["git", "init", "-q", str(tmp_path)], check=True)
+    kept = "".join(f"!results/{n}/\n" for n in names[1:])
+    (tmp_path / ".gitignore").write_text(f"results/*/\n{kept}")
+    assert _ignored(tmp_path, names) == [f"results/{names[0]}/claims.json"]
+    (tmp_path / ".gitignore").write_text(f"results/*/\n{kept}!results/{names[0]}/\n")
+    assert _ignored(tmp_path, names) == []
 
 
 @pytest.mark.parametrize("results, reports", RECORDS)

@@ -73,6 +73,21 @@ def test_a_difference_stops_the_rekey_and_changes_nothing(stale, monkeypatch):
     assert {p.name: p.read_bytes() for p in (stale / STUDY / "cells").iterdir()} == before
 
 
+def test_a_rounding_in_the_last_bits_is_the_same_row_and_a_change_is_not():
+    """Floats agree to ``FLOAT_TOLERANCE``: the same code on another CPU (a record made on one
+    machine, rerun on another) can round a reduction's last bits differently."""
+    import pandas as pd
+
+    tool = _tool()
+    stored = pd.DataFrame({"method": ["sspg", "rw"], "objective": [136.71773810970308, 0.0]})
+    rounded = stored.assign(objective=[136.71773810970305, 1e-17])
+    assert tool.compare(stored, rounded) == []
+    changed = stored.assign(objective=stored["objective"] + 1e-9)
+    assert tool.compare(stored, changed) and "objective: row 0" in tool.compare(stored, changed)[0]
+    assert tool.compare(stored, stored.assign(method=["sspg", "sspg"]))  # text exactly
+    assert tool.compare(stored, stored.assign(objective=[136.7, float("nan")]))
+
+
 def test_a_verification_is_used_only_by_the_code_that_made_it_and_only_if_it_covers_all(
     stale, tmp_path
 ):

@@ -7,9 +7,10 @@ change what they compute (a refactor), without rerunning them all.
 A cell is stale when its marker's fingerprint is not the one today's code gives it
 (``suite.study.fingerprint.cell_fingerprint``). ``--verify`` reruns, for every study of the
 record, the cheapest stale cell of each kind × method × input × variant with today's code and
-compares its rows with the stored ones, column by column and exactly, but for the columns that
-measure time (``episode_seconds``, ``train_seconds``, and a scaling cell's ``seconds_per_episode``
-and ``robot_steps_per_s``). A difference anywhere stops the tool: then the change did alter what
+compares its rows with the stored ones, column by column and exactly (floating-point columns to
+``FLOAT_TOLERANCE``, relative or absolute: the same code on another CPU can differ in the last bits
+of a BLAS reduction), but for the columns that measure time (``episode_seconds``,
+``train_seconds``, and a scaling cell's ``seconds_per_episode`` and ``robot_steps_per_s``). A difference anywhere stops the tool: then the change did alter what
 the cells compute, and they must be run again (``python -m suite.study NAME``), not re-keyed.
 
 ``--apply`` then writes each stale cell's new fingerprint into its marker (the rows, their
@@ -30,6 +31,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from suite.io import json_text, write_json_atomic, write_text_atomic
@@ -42,6 +44,9 @@ from suite.study.store import TEXT_COLUMNS
 ROOT = Path(__file__).resolve().parents[1]
 #: columns that measure time, not what the cell computes
 TIMING = ("episode_seconds", "train_seconds", "seconds_per_episode", "robot_steps_per_s")
+#: how far two floats may differ and be the same: a rounding in the last bits (about 1e-16
+#: relative), not a change of what is computed (the tests' 1e-9 nats is found)
+FLOAT_TOLERANCE = 1e-12
 
 
 def stale(results: Path, name: str) -> list[dict]:
@@ -77,6 +82,9 @@ def compare(stored: pd.DataFrame, fresh: pd.DataFrame) -> list[str]:
             continue
         a, b = stored[column].reset_index(drop=True), fresh[column].reset_index(drop=True)
         same = (a == b) | (a.isna() & b.isna())
+        if pd.api.types.is_float_dtype(a) and pd.api.types.is_float_dtype(b):
+            near = np.isclose(a, b, rtol=FLOAT_TOLERANCE, atol=FLOAT_TOLERANCE)
+            same = same | pd.Series(near, index=a.index)
         if not bool(same.all()):
             i = int((~same).to_numpy().argmax())
             out.append(f"{column}: row {i}: {a.iloc[i]!r} != {b.iloc[i]!r}")

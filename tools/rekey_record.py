@@ -10,8 +10,9 @@ record, the cheapest stale cell of each kind × method × input × variant with 
 compares its rows with the stored ones, column by column and exactly (floating-point columns to
 ``FLOAT_TOLERANCE``, relative or absolute: the same code on another CPU can differ in the last bits
 of a BLAS reduction), but for the columns that measure time (``episode_seconds``,
-``train_seconds``, and a scaling cell's ``seconds_per_episode`` and ``robot_steps_per_s``). A difference anywhere stops the tool: then the change did alter what
-the cells compute, and they must be run again (``python -m suite.study NAME``), not re-keyed.
+``train_seconds``, and a scaling cell's ``seconds_per_episode`` and ``robot_steps_per_s``). A
+difference anywhere stops the tool: then the change did alter what the cells compute, and they
+must be run again (``python -m suite.study NAME``), not re-keyed.
 
 ``--apply`` then writes each stale cell's new fingerprint into its marker (the rows, their
 checksums and keys are untouched) and each study's ``code_fingerprint``, ``code_fingerprints`` and

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from suite.bench import FILES as BENCH_FILES
 from suite.study.spec import record_studies
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -43,7 +44,7 @@ def _tree(root: Path, fingerprint=PRINT, skip=(), dirty=False):
             (root / "remake" / "reports" / f"{name}{suffix}").write_text("new")
     for folder in ("results/bench", "remake/results/bench", "results/notes"):
         (root / folder).mkdir(parents=True, exist_ok=True)
-    for file in _tool().BENCH:
+    for file in BENCH_FILES:
         (root / "results" / "bench" / file).write_text("old")
         (root / "remake" / "results" / "bench" / file).write_text("new")
     (root / "results" / "notes" / "kept.csv.gz").write_text("kept")

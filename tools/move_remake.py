@@ -22,13 +22,11 @@ import shutil
 import sys
 from pathlib import Path
 
-from suite.bench import FILES
+from suite.bench import FILES  # the bench's files, made into results/bench
 from suite.study.fingerprint import study_fingerprints
 from suite.study.spec import expand, load_spec, record_studies
 
 ROOT = Path(__file__).resolve().parents[1]
-#: the bench's files, made by ``python -m suite.bench`` into ``results/bench``
-BENCH = FILES
 
 
 def expected_fingerprints() -> dict[str, str]:
@@ -63,7 +61,7 @@ def problems(root: Path, expected: dict[str, str]) -> list[str]:
         for suffix in (".ipynb", ".html"):
             if not (reports / f"{name}{suffix}").is_file():
                 found.append(f"{name}: no report {reports / (name + suffix)}")
-    for file in BENCH:
+    for file in FILES:
         if not (results / "bench" / file).is_file():
             found.append(f"bench: no {results / 'bench' / file} (run python -m suite.bench)")
     if prints:
@@ -84,7 +82,7 @@ def plan(root: Path) -> list[tuple[Path, Path]]:
             moves.append(
                 (remake / "reports" / f"{name}{suffix}", root / "reports" / f"{name}{suffix}")
             )
-    moves += [(remake / "results" / "bench" / f, root / "results" / "bench" / f) for f in BENCH]
+    moves += [(remake / "results" / "bench" / f, root / "results" / "bench" / f) for f in FILES]
     return moves
 
 

@@ -120,23 +120,38 @@ def test_an_unwritable_results_folder_or_a_missing_ray_is_refused_before_work(
 
 
 def test_a_second_run_into_one_results_folder_is_refused_naming_the_first(tiny, tmp_path, capsys):
-    import json
-    import os
-    import platform
+    import subprocess
+    import sys
 
     out = tmp_path / "r" / "tiny" / "quick"
     out.mkdir(parents=True)
     lock = out / ".lock"
-    lock.write_text(json.dumps({"pid": os.getpid(), "host": platform.node(), "since": "now"}))
-    code = study_cli.main(["tiny", "--quick", "--results", str(tmp_path / "r"), "--no-progress"])
-    err = capsys.readouterr().err
-    assert code == 1 and f"is in use by run {os.getpid()}" in err
-    assert not (out / "cells").exists()  # nothing computed
-    # a lock whose process is gone is stale: taken over, and released at the end
-    lock.write_text(json.dumps({"pid": 2**22 + 12345, "host": platform.node(), "since": "then"}))
+    # another process holds the folder (filelock's lock, with its holder named beside it)
+    script = (
+        "import sys, time; from pathlib import Path; from suite.study.runner import folder_lock\n"
+        "with folder_lock(Path(sys.argv[1]), 'tiny'):\n"
+        "    print('held', flush=True); time.sleep(60)\n"
+    )
+    holder = subprocess.Popen(
+        [sys.executable, "-c", script, str(out)], stdout=subprocess.PIPE, text=True
+    )
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        code = study_cli.main(
+            ["tiny", "--quick", "--results", str(tmp_path / "r"), "--no-progress"]
+        )
+        err = capsys.readouterr().err
+        assert code == 1 and f"is in use by run {holder.pid}" in err
+        assert not (out / "cells").exists()  # nothing computed
+    finally:
+        holder.kill()
+        holder.wait()
+    # its process is gone: the system released its lock, so the folder is free again (a lock
+    # file left behind holds nothing), and released at the end
+    lock.write_text("left behind")
     args = ["tiny", "--quick", "--results", str(tmp_path / "r"), "--no-progress", "--no-report"]
     assert study_cli.main(args) == 0
-    assert (out / "rows.csv.gz").is_file() and not lock.exists()
+    assert (out / "rows.csv.xz").is_file() and not lock.exists()
 
 
 def test_the_small_messages_say_what_happened(tmp_path, capsys):

@@ -29,8 +29,18 @@ def package(tmp_path, monkeypatch):
 
 
 def prints() -> dict[str, str]:
+    """Each method's evaluate cell's fingerprint (on the paper's input)."""
     fp.clear_cache()
     return {m: fp.method_fingerprint(m) for m in METHODS}
+
+
+def kind_prints() -> dict[str, str]:
+    """The fingerprint of a cell of each kind (with MF-LSTM-DQN)."""
+    fp.clear_cache()
+    kinds = ("evaluate", "convergence", "scaling", "protocol")
+    return {
+        k: fp.cell_fingerprint({"kind": k, "method": "mf_lstm_dqn", "world": {}}) for k in kinds
+    }
 
 
 def edit(path: Path, old: str, new: str) -> None:
@@ -51,7 +61,7 @@ def test_docstrings_comments_and_layout_do_not_count():
 
 
 def test_a_cell_depends_on_the_runner_the_world_and_its_own_method_only():
-    runner = set(fp.closure((fp.RUNNER,)))
+    runner = set(fp.closure((fp.RUNNER, "suite.study.runners.evaluate")))
     for must in ("suite.study.cells", "suite.episodes", "suite.env.env", "suite.gp.conditioning"):
         assert must in runner
     for never in (
@@ -61,23 +71,123 @@ def test_a_cell_depends_on_the_runner_the_world_and_its_own_method_only():
         "suite.study.spec",
         "suite.study.checks",
         "suite.study.runner",
+        "suite.study.runners.convergence",
         "suite.style",
         "suite.labels",
         "suite.plotting",
         "suite.cli",
         "suite.evaluate",
+        "suite.methods.plugins",
+        "suite.methods.sspg",
     ):
         assert never not in runner, never
-    rw = set(fp.closure((fp.RUNNER, fp.method_module("rw"))))
+    rw = set(fp.closure((fp.RUNNER, "suite.study.runners.evaluate", fp.method_module("rw"))))
     assert rw - runner == {"suite.methods.rw"}
-    assert not {m for m in rw if m.startswith("suite.methods.") and "base" not in m} - {
+    assert {m for m in rw if m.startswith("suite.methods.")} == {
+        "suite.methods.base",
         "suite.methods.rw",
-        "suite.methods.callbacks",
-        "suite.methods.plugins",
         "suite.methods.symmetry",  # the runner's: an evaluate cell may decode symmetric starts
     }
-    ppo = set(fp.closure((fp.RUNNER, fp.method_module("ppo_residual"))))
+    ppo = set(fp.closure((fp.RUNNER, fp.method_module("ppo"))))
     assert {"suite.methods.ppo", "suite.methods.sb3_common", "suite.vecenv"} <= ppo
+    assert not {"suite.methods.imitation", "suite.methods.rollout"} & ppo  # plain PPO's own
+    residual = set(fp.closure((fp.RUNNER, fp.method_module("ppo_residual"))))
+    assert "suite.methods.ppo" in residual and "suite.methods.imitation" not in residual
+
+
+LAZY = """\"\"\"A lazy heuristic: every robot always moves north when it can.\"\"\"
+
+from suite.looks import Style
+from suite.methods.base import Method, register
+
+
+@register
+class Lazy(Method):
+    name = "lazy"
+    display = "Lazy"
+    summary = "always north when it can"
+    style = Style("#777777", "-", "1")
+
+    def act(self, env):
+        return [0 if 0 in env.admissible(i) else env.admissible(i)[0] for i in range(env.n)]
+"""
+
+
+@pytest.mark.parametrize(
+    "extension",
+    [
+        "a method, CONTRIBUTING's way",
+        "an input",
+        "an EnvConfig field with a default",
+        "a learner option with a default",
+        "a study of a new kind",
+        "a claim check",
+    ],
+)
+def test_extending_the_suite_changes_no_fingerprint(package, extension):
+    """Each way CONTRIBUTING.md says to extend the suite leaves every stored cell's
+    fingerprint as it was (and, with ``test_keys``, its key)."""
+    before, kinds = prints(), kind_prints()
+    if extension == "a method, CONTRIBUTING's way":
+        (package / "methods/lazy.py").write_text(LAZY)
+        edit(package / "methods/__init__.py", "    rw,\n", "    lazy,\n    rw,\n")
+    elif extension == "an input":
+        edit(
+            package / "env/inputs.py",
+            'register_input(\n    ObsMode(\n        "team_gains",',
+            'register_input(ObsMode("mine", label="mine", holds="h", note="n", '
+            'look=InputLook(0, "-", "full"), patches=True))\n\n\n'
+            'register_input(\n    ObsMode(\n        "team_gains",',
+        )
+    elif extension == "an EnvConfig field with a default":
+        edit(
+            package / "env/config.py",
+            "    height: int = 19",
+            "    wind: float = 0.0\n    height: int = 19",
+        )
+    elif extension == "a learner option with a default":
+        edit(
+            package / "methods/dqn.py",
+            '        "learning_rate": 1e-3,',
+            '        "learning_rate": 1e-3,\n        "new_option": 1,',
+        )
+    elif extension == "a study of a new kind":
+        (package / "study/runners/mine.py").write_text("def run(cell):\n    return None\n")
+        edit(
+            package / "study/runners/__init__.py",
+            '    "protocol":',
+            '    "mine": "suite.study.runners.mine",\n    "protocol":',
+        )
+    else:
+        edit(package / "study/checks/comparison.py", "def figures(", "LIMIT = 3\n\n\ndef figures(")
+    assert prints() == before and kind_prints() == kinds
+
+
+def test_a_code_edit_in_the_gp_changes_every_fingerprint(package):
+    before, kinds = prints(), kind_prints()
+    edit(package / "gp/conditioning.py", "TINY = 1e-100", "TINY = 1e-99")
+    after, kinds_after = prints(), kind_prints()
+    assert all(after[m] != before[m] for m in METHODS)
+    assert all(kinds_after[k] != kinds[k] for k in kinds)
+
+
+def test_a_code_edit_in_a_kinds_runner_changes_that_kinds_fingerprints_only(package):
+    before, kinds = prints(), kind_prints()
+    edit(
+        package / "study/runners/evaluate.py",
+        '    """The rows of an ``evaluate`` cell."""',
+        '    """The rows of an ``evaluate`` cell."""\n    assert cell',
+    )
+    after, kinds_after = prints(), kind_prints()
+    assert all(after[m] != before[m] for m in METHODS)
+    assert {k for k in kinds if kinds_after[k] != kinds[k]} == {"evaluate"}
+
+
+def test_a_cell_depends_on_its_own_inputs_entry(package):
+    """A cell's input is part of what it computes: cells of two inputs differ."""
+    cell = {"kind": "evaluate", "method": "mf_lstm_dqn", "world": {"obs_mode": "paper"}}
+    other = {**cell, "world": {"obs_mode": "local"}}
+    assert fp.cell_fingerprint(cell) != fp.cell_fingerprint(other)
 
 
 @pytest.mark.parametrize(
@@ -128,6 +238,25 @@ def test_an_edit_to_a_shared_learner_module_changes_the_learners_only(package):
     after = prints()
     changed = {m for m in METHODS if after[m] != before[m]}
     assert changed == {m for m, c in METHODS.items() if c.learns}
+
+
+def test_keys_leave_defaults_out():
+    """A cell's key hashes its settings without their defaults: a setting at its default and
+    the same setting left out give one key; a new default kept by a stored cell's settings is
+    caught by ``holds``; any value off its default gives another key."""
+    from suite.env import EnvConfig
+    from suite.study.keys import holds, minimal
+
+    world = EnvConfig().to_dict()
+    cell = {"study": "t", "kind": "evaluate", "method": "rw", "seed": 0, "world": world}
+    assert cell_key(cell) == cell_key({**cell, "world": {}})
+    assert minimal(cell) == {k: v for k, v in cell.items() if k != "world"}
+    assert cell_key(cell) != cell_key({**cell, "world": {**world, "n_robots": 3}})
+    new = {**cell, "world": {**world, "wind": 0.0}}  # a field added since, at its default
+    defaults = {"world": {**world, "wind": 0.0}, "hyperparameters": {}, "meanfield": {}}
+    assert minimal(new, defaults) == minimal(cell)
+    assert holds(new, cell) and not holds({**cell, "seed": 1}, cell)
+    assert not holds({**cell, "world": {**world, "nugget": 1.0}}, cell)  # a changed default
 
 
 def _store_with(tmp_path, methods):

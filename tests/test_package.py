@@ -93,7 +93,7 @@ def test_the_installed_package_runs_from_an_empty_folder(wheel, tmp_path):
     (empty / "studies").mkdir()
     (empty / "studies" / "tiny.toml").write_text(TINY_SPEC)
     study("tiny", "--quick", "--no-report", "--no-progress")
-    assert (empty / "results" / "tiny" / "quick" / "rows.csv.gz").is_file()
+    assert (empty / "results" / "tiny" / "quick" / "rows.csv.xz").is_file()
     assert sorted(site.rglob("*")) == installed  # nothing written into the installed package
     check = "import suite.study.baseline as b; print(b.BASELINE, b.BASELINE.is_file())"
     found = subprocess.run(

@@ -10,8 +10,9 @@ from suite.env import EnvConfig, InfoSamplingEnv
 from suite.methods import make
 from suite.methods.mf_lstm_dqn import MFLSTMDQN
 from suite.seeding import training_episode_seeds
-from suite.study.cells import exploration_schedule, run_cell
+from suite.study.cells import run_cell
 from suite.study.checks.protocol import claims, figures, seed_values
+from suite.study.runners.protocol import exploration_schedule
 from suite.study.spec import load_spec
 
 SMALL = EnvConfig(height=6, width=6, n_robots=3, budget=5, lengthscale=1.0, starts="random")

@@ -12,10 +12,10 @@ import shutil
 import subprocess
 from pathlib import Path
 
-import pandas as pd
 import pytest
 
 from suite.study.spec import load_spec, record_studies
+from suite.study.table import load_rows
 
 pytestmark = pytest.mark.slow
 
@@ -91,7 +91,7 @@ def _check_record(results, reports):
                 f"{name}: its meta.json names code {meta['code_fingerprint']}, today's code "
                 f"gives its cells {today['code_fingerprint']}"
             )
-        rows = pd.read_csv(results / name / "rows.csv.gz")
+        rows = load_rows(results / name)
         assert len(rows) and rows["cell"].nunique() == meta["cells"]
         spec = load_spec(name)
         # a study's figures are named by its check (`beyond`'s is versus_sspg.png)

@@ -32,6 +32,7 @@ from suite.study.baseline import (
 )
 from suite.study.cells import run_cell
 from suite.study.spec import expand, load_spec
+from suite.study.table import load_rows
 
 WALL = ["episode_seconds", "train_seconds"]
 
@@ -42,7 +43,7 @@ def _run(folder):
     out = run_study(
         "regression", quick=True, workers=2, results_dir=folder, reports_dir=None, progress=False
     )
-    return pd.read_csv(out / "rows.csv.gz", dtype={"cell": str, "study": str})
+    return load_rows(out)
 
 
 @pytest.fixture(scope="module")

@@ -81,7 +81,7 @@ def _results(folder, scale):
             {"method": "sspg", **config, "nugget": math.inf, "objective": 20.1},
         ]
     )
-    rows.to_csv(folder / "rows.csv.gz", index=False)
+    rows.to_csv(folder / "rows.csv.xz", index=False)
     meta = {
         "scale": scale,
         "seeds": 2,

@@ -3,6 +3,7 @@
 import glob
 import gzip
 import json
+import lzma
 import os
 import signal
 import subprocess
@@ -20,6 +21,7 @@ from suite.env import EnvConfig, InfoSamplingEnv, world_batch
 from suite.gp import ConditioningError
 from suite.study import load_spec, run_study
 from suite.study.executors import ItemFailed, execute
+from suite.study.table import load_rows
 
 SPEC = TINY_SPEC
 
@@ -338,7 +340,7 @@ def finished(tmp_path):
             **extra,
         )
 
-        return json.loads((out / "meta.json").read_text()), pd.read_csv(out / "rows.csv.gz")
+        return json.loads((out / "meta.json").read_text()), load_rows(out)
 
     meta, rows = rerun()
     assert meta["cells_run_now"] == 4
@@ -348,6 +350,65 @@ def finished(tmp_path):
 def _same(a, b):
     cols = [c for c in a.columns if c not in ("episode_seconds", "train_seconds")]
     return a[cols].equals(b[cols])
+
+
+def _table_damage(home, damage):
+    """Damage one study's table or manifest as ``damage`` says; the keys of the cells it
+    damaged."""
+    table, manifest = home / "rows.csv.xz", home / "cells.json"
+    text = lzma.decompress(table.read_bytes()).decode()
+    lines = text.split("\n")[:-1]
+    doc = json.loads(manifest.read_text())
+    entries = doc["cells"]
+    first = 1 + entries[0]["rows"]  # the first line of the second cell's block
+    if damage == "cut mid-row":  # a row of the second cell loses its end
+        lines[first] = lines[first][:-10]
+        hit = [entries[1]["key"]]
+    elif damage == "byte flipped":
+        at = lines[first].index(",", 30) + 1
+        lines[first] = (
+            lines[first][:at] + ("1" if lines[first][at] != "1" else "2") + lines[first][at + 1 :]
+        )
+        hit = [entries[1]["key"]]
+    elif damage == "rows swapped between cells":
+        lines[1], lines[first] = lines[first], lines[1]
+        hit = [entries[0]["key"], entries[1]["key"]]
+    elif damage == "a row lost":
+        del lines[first]
+        hit = [entries[1]["key"]]  # its block is short; the others are found by their key
+    elif damage == "manifest entry of another cell":
+        entries[2]["cell"] = entries[3]["cell"]
+        hit = [entries[2]["key"]]
+    else:  # "table emptied"
+        table.write_bytes(b"")
+        return [e["key"] for e in entries]
+    table.write_bytes(lzma.compress(("\n".join(lines) + "\n").encode()))
+    manifest.write_text(json.dumps(doc))
+    return hit
+
+
+@pytest.mark.parametrize(
+    "damage",
+    [
+        "cut mid-row",
+        "byte flipped",
+        "rows swapped between cells",
+        "a row lost",
+        "manifest entry of another cell",
+        "table emptied",
+    ],
+)
+def test_a_damaged_cell_is_reported_and_run_again(finished, damage, capsys):
+    store, rerun, rows = finished
+    assert not list(store.glob("*.json"))  # the table holds every finished cell
+    hit = _table_damage(store.parent, damage)
+    capsys.readouterr()
+    meta, again = rerun()
+    assert meta["cells_run_now"] == len(hit) and sorted(meta["cells_redone"]) == sorted(hit)
+    err = capsys.readouterr().err
+    assert all(f"cell {key}" in err for key in hit)
+    assert _same(again, rows)  # the same rows as before the damage, no duplicates, no gaps
+    assert not again.duplicated(subset=["cell", "episode", "robot"]).any()
 
 
 @pytest.mark.parametrize(
@@ -360,16 +421,25 @@ def _same(a, b):
         "marker of another cell",
     ],
 )
-def test_a_damaged_cell_is_reported_and_run_again(finished, damage, capsys):
-    store, rerun, rows = finished
-    csvs = sorted(store.glob("*.csv.gz"))
-    target, other = csvs[0], csvs[1]
-    key = target.name.removesuffix(".csv.gz")
-    marker, other_marker = (
-        store / f"{key}.json",
-        other.with_name(other.name.replace(".csv.gz", ".json")),
-    )
-    if damage == "cut mid-row":  # a rows file whose end is lost (compressed or not)
+def test_a_damaged_cell_of_the_working_area_is_reported_and_run_again(tmp_path, damage):
+    """The working area (a run's cells before they are packed into the table): each damage
+    found by the store's check."""
+    from suite.study import expand
+    from suite.study.cells import run_cell
+    from suite.study.keys import cell_key
+    from suite.study.store import CellStore
+
+    (tmp_path / "one.toml").write_text(SPEC)
+    cells = expand(load_spec("one", tmp_path), quick=True)[:2]
+    store = CellStore(tmp_path / "cells")
+    keys = [cell_key(c) for c in cells]
+    for key, cell in zip(keys, cells):
+        _, rows, wall = run_cell(cell)
+        store.write(key, cell, rows, wall)
+    assert [store.check(k, c) for k, c in zip(keys, cells)] == [None, None]
+    target, other = (tmp_path / "cells" / f"{k}.csv.gz" for k in keys)
+    marker, other_marker = (tmp_path / "cells" / f"{k}.json" for k in keys)
+    if damage == "cut mid-row":
         text = gzip.decompress(target.read_bytes()).decode()
         target.write_bytes(gzip.compress(text[: len(text) - 40].encode(), mtime=0))
     elif damage == "swapped with another cell's":
@@ -380,12 +450,9 @@ def test_a_damaged_cell_is_reported_and_run_again(finished, damage, capsys):
         marker.write_text("")
     else:
         marker.write_bytes(other_marker.read_bytes())
-    capsys.readouterr()
-    meta, again = rerun()
-    assert meta["cells_run_now"] == 1 and list(meta["cells_redone"]) == [key]
-    assert f"cell {key}" in capsys.readouterr().err
-    assert _same(again, rows)  # the same rows as before the damage, no duplicates, no gaps
-    assert not again.duplicated(subset=["cell", "episode", "robot"]).any()
+    why = CellStore(tmp_path / "cells").check(keys[0], cells[0])
+    assert why is not None and why.startswith(("damaged", "mismatched")), why
+    assert CellStore(tmp_path / "cells").check(keys[1], cells[1]) is None
 
 
 def test_a_cell_made_by_other_code_is_rerun_unless_reused_on_purpose(finished, monkeypatch):
@@ -438,7 +505,7 @@ def test_a_report_reads_its_own_results_after_both_folders_move(tmp_path):
     moved = tmp_path / "moved"
     shutil.copytree(home, moved)
     shutil.rmtree(home)
-    rows = moved / "results" / "one" / "rows.csv.gz"
+    rows = moved / "results" / "one" / "rows.csv.xz"
     pd.read_csv(rows).iloc[:2].to_csv(rows, index=False)
     nb = nbformat.read(moved / "reports" / "one.ipynb", as_version=4)
     execute_notebook(nb, moved / "reports")

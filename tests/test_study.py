@@ -17,6 +17,7 @@ from suite.env import EnvConfig
 from suite.study import available_studies, expand, load_spec, run_study
 from suite.study.__main__ import main as study_main
 from suite.study.keys import cell_key
+from suite.study.table import load_rows
 
 TINY = TINY_SPEC
 
@@ -174,7 +175,7 @@ def test_outputs_and_resume(studies, tmp_path):
     out = run_study(
         "tiny", quick=True, results_dir=results, reports_dir=reports, progress=False, spec=spec
     )
-    rows = pd.read_csv(out / "rows.csv.gz")
+    rows = load_rows(out)
     assert len(rows) == 2 * 2 * 2 * 2  # methods × seeds × episodes × robots
     assert {
         "upper_bound",
@@ -198,16 +199,20 @@ def test_outputs_and_resume(studies, tmp_path):
     assert outputs and not [o for o in outputs if o["output_type"] == "error"]
     assert (reports / "quick" / "tiny.html").stat().st_size > 10_000
     # resume: a finished cell is never run twice
-    cells = sorted((out / "cells").glob("*.json"))
-    stamps = {p: p.stat().st_mtime_ns for p in cells}
-    cells[0].unlink()
+    assert not list((out / "cells").glob("*.json"))  # packed into the table and manifest
+    manifest = json.loads((out / "cells.json").read_text())
+    kept = {e["key"]: e for e in manifest["cells"][1:]}
+    manifest["cells"] = manifest["cells"][1:]  # as if the first cell had never finished
+    (out / "cells.json").write_text(json.dumps(manifest))
     again = run_study(
         "tiny", quick=True, results_dir=results, reports_dir=None, progress=False, spec=spec
     )
     meta = json.loads((again / "meta.json").read_text())
     assert meta["cells_run_now"] == 1
-    assert all(p.stat().st_mtime_ns == stamps[p] for p in cells[1:])
-    rerun = pd.read_csv(again / "rows.csv.gz")
+    now = {e["key"]: e for e in json.loads((out / "cells.json").read_text())["cells"]}
+    assert all(now[k]["wall_seconds"] == e["wall_seconds"] for k, e in kept.items())
+    assert len(meta["runs"]) == 2 and meta["runs"][-1]["cells_run"] == 1
+    rerun = load_rows(again)
     cols = [c for c in rows.columns if c not in WALL]
     assert rerun[cols].equals(rows[cols])
 
@@ -238,12 +243,12 @@ def test_killed_study_resumes_without_duplicates(studies, tmp_path):
     proc.wait()
     done = sorted(store.glob("*.json"))
     assert 2 <= len(done) < 8, "kill it part-way"
-    assert not (results / "slow" / "rows.csv.gz").exists()
+    assert not (results / "slow" / "rows.csv.xz").exists()
     for marker in done:  # every marked cell has its whole rows file
         assert len(pd.read_csv(marker.with_name(marker.stem + ".csv.gz"))) == 60 * 2
     stamps = {p: p.stat().st_mtime_ns for p in done}
     subprocess.run(cmd, check=True, capture_output=True)
-    rows = pd.read_csv(results / "slow" / "rows.csv.gz")
+    rows = load_rows(results / "slow")
     assert len(rows) == 2 * 4 * 60 * 2
     assert not rows.duplicated(subset=["cell", "episode", "robot"]).any()
     assert all(p.stat().st_mtime_ns == stamps[p] for p in done)
@@ -268,7 +273,7 @@ def test_local_pool_and_ray_give_identical_rows(studies, tmp_path):
             progress=False,
             spec=spec,
         )
-        frames.append(pd.read_csv(out / "rows.csv.gz"))
+        frames.append(load_rows(out))
     cols = [c for c in frames[0].columns if c not in WALL]
     assert frames[0][cols].equals(frames[1][cols])
     assert frames[0][cols].equals(frames[2][cols])
@@ -375,7 +380,7 @@ def test_variants_of_a_learner_run_beside_it_and_carry_their_name(tmp_path):
     out = run_study(
         "abl", quick=True, results_dir=tmp_path / "r", reports_dir=None, progress=False, spec=spec
     )
-    rows = pd.read_csv(out / "rows.csv.gz")
+    rows = load_rows(out)
     by = rows.groupby(rows["variant"].fillna("-"))["method"].unique()
     assert sorted(by.index) == ["-", "no_mean_action"] and list(by["no_mean_action"]) == [
         "mf_lstm_dqn"
@@ -404,7 +409,7 @@ def test_a_hyperparameter_change_reruns_that_learners_cells_only(tmp_path):
     kwargs = dict(quick=True, results_dir=tmp_path / "r", reports_dir=None, progress=False)
     out = run_study("learn", spec=load_spec("learn", folder), **kwargs)
     assert json.loads((out / "meta.json").read_text())["cells_run_now"] == 6
-    rows = pd.read_csv(out / "rows.csv.gz")
+    rows = load_rows(out)
     assert set(rows.loc[rows["method"] == "mf_lstm_dqn", "obs_mode"]) == {"paper", "local"}
     claims = json.loads((out / "claims.json").read_text())
     keys = {"claim", "statistic", "value", "threshold", "verdict", "detail", "protocol"}
@@ -537,7 +542,7 @@ def test_a_study_in_the_current_folder_comes_first_and_results_go_under_it(
         study_main(["regression", "--update-baseline", "--no-progress"])
     assert "only for the shipped regression" in capsys.readouterr().err
     assert study_main(["tiny", "--quick", "--no-report", "--no-progress"]) == 0
-    assert (tmp_path / "results" / "tiny" / "quick" / "rows.csv.gz").is_file()
+    assert (tmp_path / "results" / "tiny" / "quick" / "rows.csv.xz").is_file()
 
 
 def test_a_spec_that_cannot_be_read_is_left_out_and_stops_only_its_own_run(
@@ -683,7 +688,7 @@ def test_transfer_from_evaluates_a_learner_at_every_other_team_size(tmp_path):
     out = run_study(
         "move", quick=True, results_dir=tmp_path / "r", reports_dir=None, progress=False, spec=spec
     )
-    rows = pd.read_csv(out / "rows.csv.gz")
+    rows = load_rows(out)
     learned = rows[rows["method"] == "mf_lstm_dqn"]
     pairs = learned.groupby(["train_robots", "n_robots"], dropna=False).size()
     # trained with 3: evaluated with 3 and with 2 (2 seeds × 2 episodes × robots); trained with 2: not moved

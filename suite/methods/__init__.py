@@ -5,16 +5,18 @@ below), or ship it in your own package under the ``mfis_suite.methods`` entry-po
 (``suite.methods.plugins``). Studies, commands and tests pick it up from ``METHODS``.
 """
 
-from suite.methods import (  # noqa: F401
+# the registry's order is the order these modules first import (the rows, tables and figures list
+# methods in it): rollout, the PPO family, then the rest by name
+from suite.methods import rollout  # noqa: F401, I001
+from suite.methods import ppo, ppo_imitation, ppo_residual  # noqa: F401, I001
+from suite.methods import (  # noqa: F401, I001
     distill,
     dqn,
     lawnmower,
     mf_lstm_dqn,
     pomo,
-    ppo,
     qrdqn,
     recurrent_ppo,
-    rollout,
     rw,
     sspg,
 )

@@ -46,6 +46,22 @@ class Method(ABC):
     stores_solution: ClassVar[bool] = False
     #: the inputs (``obs_mode``) a learner can train on; None: any
     obs_modes: ClassVar[tuple[str, ...] | None] = None
+    #: plays the protocol study's training episodes ε-greedily, with the learner's ε schedule
+    #: (SSPG, whose random ties and ε are the paper's); the others play them as they act
+    explores: ClassVar[bool] = False
+
+    # How the dry run costs its evaluation (``suite.study.rates``); presentation and cost traits
+    # like these and ``display`` are declarations, which no cell's code fingerprint holds.
+    #: its decisions complete the episode for the whole team over the whole grid (the rollout
+    #: planner): its bench rate scales by robots × moves per robot × grid cells
+    plans_ahead: ClassVar[bool] = False
+    #: costed as another method's evaluation rate times a share where the bench has no figure
+    #: of its own (the search: the rollout's, an eighth: it plays 8 rollouts an episode)
+    costed_like: ClassVar[tuple[str, float] | None] = None
+    #: the figure of ``env.csv`` that stands for its evaluation where ``costs.csv`` has none:
+    #: ``"rollout"`` (random rollout robot-steps), ``"sspg"`` (SSPG decisions) or ``"planner"``
+    #: (the rollout planner's decisions)
+    bench_env: ClassVar[str] = "rollout"
 
     def __init__(self, config: EnvConfig, **kwargs: Any) -> None:
         if kwargs:

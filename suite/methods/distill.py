@@ -58,7 +58,7 @@ from suite.looks import Family
 from suite.meanfield import MeanFieldConfig
 from suite.methods.base import Budget, register
 from suite.methods.masking import N_MOVES, admissible_np
-from suite.methods.ppo import PPOResidual
+from suite.methods.ppo_residual import PPOResidual
 from suite.seeding import round_seed
 from suite.vecenv import MeanFieldVecEnv
 

@@ -31,7 +31,7 @@ from suite.env.batch import VectorisedWorlds
 from suite.looks import Family
 from suite.meanfield import MeanFieldConfig
 from suite.methods.base import register
-from suite.methods.ppo import PPOResidual
+from suite.methods.ppo_residual import PPOResidual
 from suite.methods.symmetry import N_SYMMETRIES, check_square, image_starts
 from suite.vecenv import MeanFieldVecEnv
 

@@ -47,7 +47,7 @@ from suite.env.rules import move_targets
 from suite.gp.batched import BatchedInformationState, BatchedPlan, PlanStart
 from suite.looks import Style
 from suite.methods.base import Method, register
-from suite.methods.symmetry import SymmetricDecoding
+from suite.methods.symmetry import N_SYMMETRIES, SymmetricDecoding
 
 
 def greedy_step(
@@ -85,6 +85,8 @@ class Rollout(Method):
     display = "Rollout"
     style = Style("#000000", "H", "-")  # SSPG's colour (its base policy), solid
     beyond_paper = True
+    plans_ahead = True
+    bench_env = "planner"
     summary = (
         "one-robot-at-a-time rollout: each move scored by completing the episode with "
         "deterministic SSPG"
@@ -220,6 +222,8 @@ class BestKnownSearch(Method):
     display = "Search (best known)"
     style = Style("#555555", "8", ":")  # dark grey, dotted: a reference line, not a competitor
     beyond_paper = True
+    plans_ahead = True
+    costed_like = ("rollout", 1 / N_SYMMETRIES)
     summary = (
         "offline search for the best known plan: the rollout planner from each of the 8 symmetric "
         "images of the start (optionally each robot order too), the best plan kept"

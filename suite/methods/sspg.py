@@ -32,6 +32,8 @@ class SharedStatePredictiveGreedy(Method):
     name = "sspg"
     display = "SSPG"
     style = Style("#000000", "D", "-.")
+    explores = True
+    bench_env = "sspg"
     summary = "shared-state predictive greedy: best immediate reward, robots in index order"
 
     def __init__(

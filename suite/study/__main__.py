@@ -36,7 +36,7 @@ figure is named and left out of the estimate.
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m suite.study",
-        description="Run a study (a paper figure): rows.csv.gz, meta.json, figures and an executed report. "
+        description="Run a study (a paper figure): rows.csv.xz and cells.json, meta.json, figures and an executed report. "
         "Finished cells are kept: a killed study resumes where it stopped.",
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -172,11 +172,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         report = report_folder(args.reports, args.quick) / f"{spec.name}.html"
         print(f"{spec.name}: {out}" + ("" if args.no_report else f" (report: {report})"))
         if args.update_baseline:
-            import pandas as pd
-
             from suite.study.baseline import update_baseline
+            from suite.study.table import load_rows
 
-            for line in update_baseline(pd.read_csv(out / "rows.csv.gz")):
+            for line in update_baseline(load_rows(out)):
                 print(f"baseline: {line}")
     return 0
 

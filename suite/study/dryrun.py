@@ -26,7 +26,7 @@ nearest the cell's (by grid cells and robots):
 - the certified bound of every episode (``costs.csv``'s ``bound_seconds``, scaled by the square
   root of grid cells × team moves from the nearest bench world): once per world, seed and
   episode in each worker, since a worker keeps the bounds it computed and every method and input
-  of one world, seed and episode share them (``suite.study.cells``);
+  of one world, seed and episode share them (``suite.study.runners.bounds``);
 - the study: each worker's start-up (``worker_start_seconds``), then the claims, figures and
   report (``finish_seconds``).
 
@@ -258,7 +258,7 @@ class CellCost:
 
 def cell_cost(cell: dict[str, Any], rates: Rates) -> CellCost:
     """Robot-steps of training and evaluation of a cell, and their seconds at the bench rates."""
-    from suite.study.cells import bound_world
+    from suite.study.runners.bounds import bound_world
 
     config = EnvConfig.from_dict(cell["world"])
     per_episode = config.robot_steps_per_episode

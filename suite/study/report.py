@@ -98,12 +98,12 @@ def _notebook(spec: StudySpec, results: Path, reports: Path) -> nbformat.Noteboo
             else []
         ),
         code(
-            "import json\nfrom pathlib import Path\n\nimport pandas as pd\n"
+            "import json\nfrom pathlib import Path\n\n"
             "from IPython.display import HTML, Image, Markdown, display\n\n"
-            "from suite.study import tables\n\n"
+            "from suite.study import tables\nfrom suite.study.table import load_rows\n\n"
             f"results = Path({os.path.relpath(results.resolve(), reports.resolve())!r})  "
             "# relative to this notebook: the two folders can move together\n"
-            "rows = pd.read_csv(results / 'rows.csv.gz')\nmeta = json.loads((results / 'meta.json').read_text())\n"
+            "rows = load_rows(results)  # rows.csv.xz, each robot's path as JSON text\nmeta = json.loads((results / 'meta.json').read_text())\n"
             "claims = json.loads((results / 'claims.json').read_text())\n"
             "print(f\"{len(rows)} rows from {meta['cells']} cells, \"\n"
             "      f\"{tables.number(meta['cell_wall_seconds_total'])} s of cell time\")"

@@ -15,14 +15,15 @@ from typing import Any
 
 import pandas as pd
 
-from suite.io import write_csv_atomic, write_json_atomic
+from suite.io import write_json_atomic
 from suite.provenance import git_state, versions
 from suite.study.cells import run_cell
 from suite.study.executors import ItemFailed, WorkerDied, execute
-from suite.study.fingerprint import study_fingerprints
+from suite.study.fingerprint import outputs_fingerprint, study_fingerprints
 from suite.study.keys import cell_key
 from suite.study.spec import StudySpec, expand, load_spec
-from suite.study.store import CellStore
+from suite.study.store import MANIFEST, CellStore
+from suite.study.table import TABLE
 
 
 class CellFailed(RuntimeError):
@@ -38,39 +39,39 @@ LOCK = ".lock"
 
 @contextmanager
 def folder_lock(out: Path, name: str) -> Iterator[None]:
-    """Hold ``out/.lock`` while a run writes ``out``: a second run into the same folder is
-    refused, naming the holder (its process, machine and start), instead of computing every
-    cell twice. A lock whose process on this machine is gone is stale and taken over."""
+    """Hold ``out/.lock`` (filelock's, released by the system when its process dies) while a run
+    writes ``out``: a second run into the same folder is refused, naming the holder (its
+    process, machine and start, kept in ``out/.lock.holder``), instead of computing every cell
+    twice."""
+    from filelock import FileLock, Timeout
+
     out.mkdir(parents=True, exist_ok=True)
-    path = out / LOCK
-    me = {"pid": os.getpid(), "host": platform.node(), "since": time.strftime("%Y-%m-%d %H:%M:%S")}
-    for _ in range(2):
-        try:
-            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-        except FileExistsError:
-            try:
-                holder = json.loads(path.read_text())
-            except (OSError, ValueError):
-                holder = {}
-            if _alive(holder):
-                raise FolderInUse(
-                    f"{name}: {out} is in use by run {holder.get('pid')} on "
-                    f"{holder.get('host')} (since {holder.get('since')}); wait for it to finish, "
-                    f"or stop it (a stale lock is {path})"
-                ) from None
-            path.unlink(missing_ok=True)  # its process is gone: a stale lock
-            continue
-        with os.fdopen(fd, "w") as handle:
-            handle.write(json.dumps(me))
-        break
+    lock, holder_file = FileLock(str(out / LOCK)), out / f"{LOCK}.holder"
     try:
+        lock.acquire(timeout=0)
+    except Timeout:
+        try:
+            holder = json.loads(holder_file.read_text())
+        except (OSError, ValueError):
+            holder = {}
+        raise FolderInUse(
+            f"{name}: {out} is in use by run {holder.get('pid', '?')} on "
+            f"{holder.get('host', '?')} (since {holder.get('since', '?')}); wait for it to finish, "
+            f"or stop it"
+        ) from None
+    try:
+        me = {"pid": os.getpid(), "host": platform.node()}
+        me["since"] = time.strftime("%Y-%m-%d %H:%M:%S")
+        holder_file.write_text(json.dumps(me))
         yield
     finally:
-        path.unlink(missing_ok=True)
+        holder_file.unlink(missing_ok=True)
+        lock.release()
+        (out / LOCK).unlink(missing_ok=True)
 
 
 #: what a study writes from its rows, beside the cell store (figures are every PNG and PDF)
-OUTPUTS = ("rows.csv.gz", "meta.json", "claims.json")
+OUTPUTS = (TABLE, MANIFEST, "meta.json", "claims.json")
 
 
 @contextmanager
@@ -110,22 +111,6 @@ def outputs_as_one(
         shutil.rmtree(keep, ignore_errors=True)
 
 
-def _alive(holder: dict[str, Any]) -> bool:
-    """Whether a lock's holder may still run: another machine's, or a live process here."""
-    pid = holder.get("pid")
-    if not isinstance(pid, int):
-        return False
-    if holder.get("host") != platform.node():
-        return True
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
 def run_study(
     name: str,
     quick: bool = False,
@@ -153,11 +138,13 @@ def run_study(
         for key, why in store.redone.items():
             print(f"{spec.name}: cell {key} {why}: running it again", file=sys.stderr)
         start = time.perf_counter()
+        commit = str(git_state()["git_commit"]) if todo else ""
+        by_key = dict(zip(keys, cells))
         try:
             for key, rows, wall in execute(
                 run_cell, todo, workers, executor, address, progress, spec.name
             ):
-                store.write(key, next(c for c, k in zip(cells, keys) if k == key), rows, wall)
+                store.write(key, by_key[key], rows, wall, commit)
         except WorkerDied as died:
             done = store.finished(cells, keys)
             raise CellFailed(
@@ -177,7 +164,29 @@ def run_study(
         stored = {k: store.read(k) for k in keys}
         walls = {k: wall for k, (_, wall) in stored.items()}
         frames = [frame for frame, _ in stored.values()]
+        packed = store.pack(keys, frames, cells)
+        made = outputs_fingerprint(spec)
+        previous = _meta(out)
+        quiet = packed.same and not (todo or store.redone or store.stale_reused)
+        if (
+            quiet
+            and previous.get("outputs_fingerprint") == made
+            and _outputs_whole(out, spec, reports_dir, quick)
+        ):  # nothing ran and nothing the outputs are made of changed: nothing is written
+            store.clear(keys)
+            return out
         rows = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+        state = git_state()
+        run = {
+            "git_commit": state["git_commit"],
+            "git_dirty": state["git_dirty"],
+            "finished": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
+            "cells_run": len(todo),
+            "cells_redone": len(store.redone),
+            "executor": executor,
+            "workers": workers,
+            "wall_seconds": round(time.perf_counter() - start, 2),
+        }
         meta = {
             "study": spec.name,
             "check": spec.check,
@@ -189,6 +198,7 @@ def run_study(
             "cells_run_now": len(todo),
             "cells_redone": store.redone,
             **study_fingerprints(cells),
+            "outputs_fingerprint": made,
             "stale_cells_reused": store.stale_reused,
             "warnings": spec.warnings(quick, seeds),
             "inputs": sorted(
@@ -196,14 +206,15 @@ def run_study(
             ),
             "executor": executor,
             "workers": workers,
-            "wall_seconds_this_run": time.perf_counter() - start,
+            "wall_seconds_this_run": run["wall_seconds"],
             "cell_wall_seconds_total": sum(walls.values()),
             "cell_wall_seconds": walls,
             "lengthscale_note": "with lengthscale ≥ 1.5 the MI values are set mostly by the nugget "
             "(cond(Σ) ≈ λ_max/nugget); lengthscale and nugget are columns of every row, cond Σ "
             "(prior_cond) of every evaluation row",
             "versions": versions(),
-            **git_state(),
+            **state,
+            "runs": [*previous.get("runs", []), run],
             "hardware": {
                 "machine": platform.machine(),
                 "processor": platform.processor(),
@@ -212,10 +223,32 @@ def run_study(
             },
         }
         with outputs_as_one(out, reports_dir, spec.name, quick):  # all new, or all as before
-            write_csv_atomic(rows, out / "rows.csv.gz")
+            packed.write()
             write_json_atomic(out / "meta.json", meta, default=str)
             write_outputs(spec, rows, out, reports_dir, quick)
+        store.clear(keys)  # the table holds them now
         return out
+
+
+def _meta(out: Path) -> dict[str, Any]:
+    """A results folder's meta.json, or {} where there is none that parses."""
+    try:
+        meta = json.loads((out / "meta.json").read_text())
+    except (OSError, ValueError):
+        return {}
+    return meta if isinstance(meta, dict) else {}
+
+
+def _outputs_whole(
+    out: Path, spec: StudySpec, reports_dir: str | os.PathLike | None, quick: bool
+) -> bool:
+    """Whether a study's outputs are all there: meta, claims, its figure and (when a report is
+    asked for) its report."""
+    files = [out / "meta.json", out / "claims.json", out / f"{spec.check}.png"]
+    if reports_dir is not None:
+        folder = report_folder(reports_dir, quick)
+        files += [folder / f"{spec.name}.ipynb", folder / f"{spec.name}.html"]
+    return all(f.is_file() for f in files)
 
 
 def write_outputs(

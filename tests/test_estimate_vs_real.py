@@ -1,7 +1,6 @@
-"""``tools/estimate_vs_real.py`` sets a study's stored cells' real time beside the dry run's
+"""``python -m suite.record estimates`` sets a study's stored cells' real time beside the dry run's
 estimate, by method, input and team size; on a synthetic cell store with known times."""
 
-import importlib.util
 import json
 from pathlib import Path
 
@@ -14,11 +13,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _tool():
-    path = ROOT / "tools" / "estimate_vs_real.py"
-    spec = importlib.util.spec_from_file_location("estimate_vs_real", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    from suite.record import estimates
+
+    return estimates
 
 
 def _store(results: Path, cells, seconds, written=True):
@@ -46,20 +43,22 @@ def test_real_and_estimated_seconds_per_method_and_team(tmp_path, capsys):
         estimate = sum(cell_cost(c, rates).seconds for c in mine) / len(mine)
         assert row.estimate_s == pytest.approx(estimate)
         assert row.real_over_estimate == pytest.approx(row.real_s / estimate)
-    assert _tool().main(["comparison", "--results", str(tmp_path)]) == 0
+    from suite.record.__main__ import main
+
+    assert main(["--results", str(tmp_path), "estimates", "comparison"]) == 0
     total = sum(seconds) / 3600
     assert f"{len(cells)} cells: {total:.2f} h of cell time" in capsys.readouterr().out
 
 
 def test_a_cell_being_written_is_left_out_and_bad_input_is_named(tmp_path):
     tool = _tool()
-    with pytest.raises(SystemExit, match="no cell store"):
+    with pytest.raises(ValueError, match="no cell store"):
         tool.table("comparison", tmp_path)
     cells = expand(load_spec("comparison"), quick=True)[:2]
     _store(tmp_path, cells, [1.0, 2.0], written=False)  # markers without their rows
-    with pytest.raises(SystemExit, match="no finished cell"):
+    with pytest.raises(ValueError, match="no finished cell"):
         tool.table("comparison", tmp_path)
     (tmp_path / "comparison" / "cells" / f"{0:016x}.csv.gz").write_bytes(b"")
     assert tool.table("comparison", tmp_path)["cells"].sum() == 1
-    with pytest.raises(SystemExit, match="'colour' is not a field"):
+    with pytest.raises(ValueError, match="'colour' is not a field"):
         tool.table("comparison", tmp_path, by="colour")

@@ -33,6 +33,7 @@ LAYERS: list[tuple[str, ...]] = [
         "suite.train",
     ),
     ("suite.bench", "suite.study"),
+    ("suite.record",),
 ]
 
 
@@ -106,7 +107,8 @@ def test_no_two_modules_import_each_other():
 
 def test_the_checks_fail_where_they_should():
     """Both checks on graphs where the answer is known, both ways."""
-    assert layer_of("suite.gp.prior") == 0 and layer_of("suite.study.report") == len(LAYERS) - 1
+    assert layer_of("suite.gp.prior") == 0 and layer_of("suite.record.pages") == len(LAYERS) - 1
+    assert layer_of("suite.study.report") == len(LAYERS) - 2
     with pytest.raises(AssertionError, match="in no layer"):
         layer_of("suite.nowhere")
     clean = {"suite.study.report": {"suite.io"}, "suite.env.env": {"suite.gp.prior"}}

@@ -1,12 +1,15 @@
-"""The committed record (``results/NAME/`` and ``reports/NAME.*`` of the studies ``all`` runs):
-paper scale, every stored cell verified against today's code by its fingerprint, under ``LIMIT``,
-and ``docs/RECORD.md`` and the README's headline are the pages the record tool makes of it.
+"""The committed record (``results/NAME/`` and ``reports/NAME.*`` of the studies of the record's
+policy, ``suite/record/policy.toml``): paper scale, each row stored once, every stored cell
+verified against today's sweep and code by its key, settings, checksum and fingerprint, without
+rerunning a cell, under the policy's size limit; and ``docs/RECORD.md``, the README's headline and
+``.gitignore``'s allow-list are the pages ``python -m suite.record pages`` makes of it.
 
-A remake of the record that spans several sessions is committed as it goes under ``remake/``
-(``remake/results``, ``remake/reports``) and moved over the record when every study is finished;
-the same checks hold there, so a damaged, stale or foreign cell cannot be committed unnoticed."""
+These run in the fast lane (``make test``): a contributor learns at once that a change stales
+cells, and which. A remake of the record that spans several sessions is committed as it goes
+under ``remake/`` and promoted over the record (``python -m suite.record promote``) when every
+study is finished; the same checks hold there."""
 
-import importlib.util
+import functools
 import json
 import shutil
 import subprocess
@@ -14,10 +17,12 @@ from pathlib import Path
 
 import pytest
 
+from suite.record import pages
+from suite.record.audit import audit_study, kind_of, summary
+from suite.study.policy import policy
 from suite.study.spec import load_spec, record_studies
-from suite.study.table import load_rows
-
-pytestmark = pytest.mark.slow
+from suite.study.store import MANIFEST
+from suite.study.table import TABLE
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS, REPORTS = ROOT / "results", ROOT / "reports"
@@ -26,35 +31,29 @@ RECORDS = [
     pytest.param(RESULTS, REPORTS, id="record"),
     pytest.param(ROOT / "remake" / "results", ROOT / "remake" / "reports", id="remake"),
 ]
-#: the record's size limit (rows and cells are stored compressed); raise it only with a reason
-#: in the CHANGELOG (raised to 112 MiB by issue 32, where it says why)
-LIMIT = 112 * 2**20
 
 
 def _tool():
-    spec = importlib.util.spec_from_file_location(
-        "record_table", ROOT / "tools" / "record_table.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return pages
 
 
 def _pending(results):
-    """The results folder's remake declaration (``tools/record_table.py``'s ``PENDING``)."""
-    return _tool().pending(results)
+    """The results folder's remake declaration (``suite.record.pages.PENDING``)."""
+    return pages.pending(results)
 
 
 def _made_by_its_meta(results, name):
-    """Every stored cell of a study carries the fingerprint its meta.json names for its method:
+    """Every stored cell of a study carries a fingerprint its meta.json names for its method:
     the study was made by one code version."""
     meta = json.loads((results / name / "meta.json").read_text())
     prints = meta["code_fingerprints"]
-    for marker in (results / name / "cells").glob("*.json"):
-        record = json.loads(marker.read_text())
-        method = record["cell"].get("method")
-        assert record.get("code") == prints.get(method), (
-            f"{name}: cell {marker.name} was made by code {record.get('code')}, its meta.json "
+    entries = json.loads((results / name / MANIFEST).read_text())["cells"]
+    for entry in entries:
+        method = entry["cell"].get("method")
+        named = prints.get(method)
+        named = named if isinstance(named, list) else [named]
+        assert entry.get("code") in named, (
+            f"{name}: cell {entry['key']} was made by code {entry.get('code')}, its meta.json "
             f"names {prints.get(method)} for {method!r}"
         )
 
@@ -64,12 +63,21 @@ def _finished(results):
 
 
 def test_the_record_pages_hold_what_the_record_gives():
-    tool = _tool()
-    assert (ROOT / "docs" / "RECORD.md").read_text() == tool.record_page(RESULTS), (
-        "run: python tools/record_table.py --write"
-    )
-    held = tool.held_headline((ROOT / "README.md").read_text())
-    assert held == tool.headline(RESULTS).strip(), "run: python tools/record_table.py --write"
+    advice = "run: python -m suite.record pages --write"
+    assert (ROOT / "docs" / "RECORD.md").read_text() == pages.record_page(RESULTS), advice
+    held = pages.held_headline((ROOT / "README.md").read_text())
+    assert held == pages.headline(RESULTS).strip(), advice
+    allowed = pages.held((ROOT / ".gitignore").read_text(), pages.ALLOW_START, pages.ALLOW_END)
+    assert allowed == pages.allow_list().strip(), advice
+
+
+def test_the_record_page_shows_every_studys_figure_beside_its_claims_and_links_its_report():
+    page = pages.record_page(RESULTS)
+    for name in _finished(RESULTS):
+        check = load_spec(name).check
+        assert f"](../results/{name}/{check}.png)" in page, name
+        assert (RESULTS / name / f"{check}.png").is_file()
+        assert f"[notebook](../reports/{name}.ipynb)" in page, name
 
 
 def _check_record(results, reports):
@@ -78,11 +86,16 @@ def _check_record(results, reports):
     from suite.study.fingerprint import study_fingerprints
     from suite.study.spec import expand
 
+    rules = policy()
+    stored = 0
     for name in _finished(results):
         meta = json.loads((results / name / "meta.json").read_text())
-        assert meta["scale"] == "paper" and meta["seeds"] >= 5 and not meta["warnings"]
+        assert meta["scale"] == "paper" and meta["seeds"] >= rules.min_seeds
+        assert not meta["warnings"]
         assert meta["git_dirty"] is False and not meta["stale_cells_reused"]
-        assert meta["cells"] == len(list((results / name / "cells").glob("*.json")))
+        entries = json.loads((results / name / MANIFEST).read_text())["cells"]
+        assert meta["cells"] == len(entries)
+        stored += len(entries)
         if _pending(results):  # a declared remake: the code that made the cells, one version
             _made_by_its_meta(results, name)
         else:
@@ -91,8 +104,14 @@ def _check_record(results, reports):
                 f"{name}: its meta.json names code {meta['code_fingerprint']}, today's code "
                 f"gives its cells {today['code_fingerprint']}"
             )
-        rows = load_rows(results / name)
-        assert len(rows) and rows["cell"].nunique() == meta["cells"]
+        # each row stored once: the table, no per-cell copies and no second table
+        assert (results / name / TABLE).is_file()
+        assert not (results / name / "rows.csv.gz").exists(), f"{name}: rows stored twice"
+        assert (
+            not list((results / name).glob("cells/*"))
+            or results != RESULTS
+            or not _tracked(f"results/{name}/cells")
+        ), f"{name}: its working area is committed"
         spec = load_spec(name)
         # a study's figures are named by its check (`beyond`'s is versus_sspg.png)
         drawn = {p.name for p in (results / name).iterdir()}
@@ -103,36 +122,42 @@ def _check_record(results, reports):
         p.stat().st_size
         for name in record_studies()
         for p in [*(results / name).rglob("*"), *reports.glob(f"{name}.*")]
-        if p.is_file() and "quick" not in p.relative_to(results.parent).parts
+        if p.is_file() and not {"quick", "cells"} & set(p.relative_to(results.parent).parts)
     )
-    assert size < LIMIT, f"the record is {size / 2**20:.1f} MiB, over {LIMIT / 2**20:.0f} MiB"
-    return sum(len(list((results / n / "cells").glob("*.json"))) for n in _finished(results))
+    limit = rules.size_limit
+    assert size < limit, f"the record is {size / 2**20:.1f} MiB, over {limit / 2**20:.0f} MiB"
+    return stored
+
+
+def _tracked(path):
+    if shutil.which("git") is None or not (ROOT / ".git").exists():
+        return False
+    done = subprocess.run(["git", "ls-files", path], cwd=ROOT, capture_output=True, text=True)
+    return bool(done.stdout.strip())
+
+
+@functools.cache
+def _audited(results, name, sweep=True):
+    """``audit_study``, once per test process for the committed record (it reads every table)."""
+    return audit_study(results, name, sweep=sweep)
 
 
 def _check_cells(results):
-    """Each stored cell belongs to its study's [paper] sweep and passes the store's own check
-    against today's code: checksum of the compressed rows, count, key, configuration and the
-    fingerprint of the code its rows depend on."""
-    from suite.study.keys import cell_key
-    from suite.study.spec import expand
-    from suite.study.store import STALE, CellStore
-
+    """Every cell of every study's sweep is stored and verifies against today's code (its
+    settings, key, checksum, count and fingerprint), none is stored beyond the sweep; on failure
+    every study and cell is named, each finding as what it is (damaged, stale, missing, …)."""
     declared = _pending(results)
+    found = {}
     for name in record_studies():
-        folder = results / name / "cells"
-        if not folder.is_dir():
+        if not (results / name / MANIFEST).is_file():
             continue
-        stored = {p.name.removesuffix(".json") for p in folder.glob("*.json")}
-        if not declared:  # a declared remake: today's spec may sweep other cells (new options)
-            keys = {cell_key(c) for c in expand(load_spec(name), quick=False)}
-            assert stored <= keys, f"{name}: cells of another sweep are stored"
-        assert not list(folder.glob("*.csv")), f"{name}: uncompressed cells"
-        bad = {k: w for k, w in CellStore(folder, create=False).audit().items() if w is not None}
+        found[name] = dict(_audited(results, name, sweep=not declared))
         if declared and (results / name / "meta.json").is_file():
             # a declared remake: cells made by the code their meta names are not today's
             _made_by_its_meta(results, name)
-            bad = {k: w for k, w in bad.items() if not w.startswith(STALE)}
-        assert not bad, f"{name}: {len(bad)} stored cells do not verify: {bad}"
+            found[name] = {k: w for k, w in found[name].items() if kind_of(w) != "stale"}
+    bad = any(w is not None for cells in found.values() for w in cells.values())
+    assert not bad, "the record does not verify:\n" + "\n".join(summary(found))
 
 
 def _missing(results):
@@ -144,7 +169,11 @@ def _missing(results):
 def _ignored(root, names):
     """The files of the record's studies (``results/NAME/``, ``reports/NAME.*``) that
     ``root``'s .gitignore keeps out of a commit."""
-    paths = [p for n in names for p in (f"results/{n}/claims.json", f"reports/{n}.html")]
+    paths = [
+        p
+        for n in names
+        for p in (f"results/{n}/claims.json", f"results/{n}/{TABLE}", f"reports/{n}.html")
+    ]
     done = subprocess.run(
         ["git", "check-ignore", "--no-index", *paths], cwd=root, capture_output=True, text=True
     )
@@ -158,7 +187,9 @@ def test_every_study_of_the_record_is_in_it_and_none_is_kept_out_of_a_commit():
     if shutil.which("git") is None or not (ROOT / ".git").exists():
         pytest.skip("not a git checkout")
     ignored = _ignored(ROOT, record_studies())
-    assert not ignored, f".gitignore keeps {ignored} out of the record (add !results/NAME/)"
+    assert not ignored, (
+        f".gitignore keeps {ignored} out of the record (python -m suite.record pages --write)"
+    )
 
 
 def test_a_missing_or_ignored_study_is_found(tmp_path):
@@ -174,13 +205,16 @@ def test_a_missing_or_ignored_study_is_found(tmp_path):
     subprocess.run(["git", "init", "-q", str(tmp_path)], check=True)
     kept = "".join(f"!results/{n}/\n" for n in names[1:])
     (tmp_path / ".gitignore").write_text(f"results/*/\n{kept}")
-    assert _ignored(tmp_path, names) == [f"results/{names[0]}/claims.json"]
+    assert _ignored(tmp_path, names) == [
+        f"results/{names[0]}/claims.json",
+        f"results/{names[0]}/{TABLE}",
+    ]
     (tmp_path / ".gitignore").write_text(f"results/*/\n{kept}!results/{names[0]}/\n")
     assert _ignored(tmp_path, names) == []
 
 
 @pytest.mark.parametrize("results, reports", RECORDS)
-def test_the_record_is_paper_scale_and_small(results, reports):
+def test_the_record_is_paper_scale_stored_once_and_small(results, reports):
     if not results.is_dir():
         pytest.skip(f"no {results.relative_to(ROOT)}")
     if not _check_record(results, reports):
@@ -200,75 +234,76 @@ def test_a_declared_remake_is_one_that_is_due(results):
     declaration with nothing stale, or stale cells with none, fails."""
     if not results.is_dir():
         pytest.skip(f"no {results.relative_to(ROOT)}")
-    stale = sum(w is not None for cells in _tool().audit(results).values() for w in cells.values())
+    found = {n: _audited(results, n) for n in _finished(results)}
+    stale = sum(kind_of(w) == "stale" for cells in found.values() for w in cells.values())
     declared = _pending(results)
     if declared:
         assert stale, "remake_pending.json declares a remake, but every cell is today's"
         assert {"why", "until", "by"} <= set(declared)
     else:
-        assert not stale, f"{stale} stored cells are not today's and no remake is declared"
+        assert not stale, "stored cells are not today's and no remake is declared:\n" + "\n".join(
+            summary(found)
+        )
 
 
-def _copy_cells(tmp_path, count):
-    """The first ``count`` cells of the committed record's first stored study, copied to a
-    results folder of their own; their names."""
-    import shutil
-
-    for name in record_studies():
-        folder = RESULTS / name / "cells"
-        markers = sorted(folder.glob("*.json"))[:count] if folder.is_dir() else []
-        if len(markers) == count:
-            break
-    else:
-        pytest.skip("no study of the committed record stores enough cells")
-    cells = tmp_path / "results" / name / "cells"
-    cells.mkdir(parents=True)
-    if _pending(RESULTS):  # the record awaits its remake: its checks, on the copies
-        shutil.copy(RESULTS / "remake_pending.json", tmp_path / "results" / "remake_pending.json")
-        shutil.copy(RESULTS / name / "meta.json", tmp_path / "results" / name / "meta.json")
-    for marker in markers:
-        shutil.copy(marker, cells / marker.name)
-        rows = marker.with_name(marker.name.removesuffix(".json") + ".csv.gz")
-        shutil.copy(rows, cells / rows.name)
-    return cells, markers
-
-
-def test_the_record_checks_fail_on_stale_foreign_or_damaged_cells(tmp_path):
-    """The checks above, on copies of committed cells where the answer is known, both ways."""
-    cells, markers = _copy_cells(tmp_path, 2)
+def _copy_study(tmp_path, at_most=400):
+    """The committed record's smallest finished study, copied to a results folder of its own;
+    its name."""
+    finished = [n for n in _finished(RESULTS) if (RESULTS / n / TABLE).is_file()]
+    if not finished:
+        pytest.skip("no study of the committed record is finished")
+    name = min(finished, key=lambda n: (RESULTS / n / TABLE).stat().st_size)
     results = tmp_path / "results"
-    _check_cells(results)
+    (results / name).mkdir(parents=True)
+    for file in (TABLE, MANIFEST, "meta.json", "claims.json"):
+        shutil.copy(RESULTS / name / file, results / name / file)
+    if _pending(RESULTS):  # the record awaits its remake: its checks, on the copies
+        shutil.copy(RESULTS / "remake_pending.json", results / "remake_pending.json")
+    return results, name
+
+
+def test_the_record_checks_name_damage_staleness_and_missing_cells_apart(tmp_path):
+    """The checks above, on a copy of a committed study where the answer is known, both ways:
+    a stale cell, a damaged row, a missing cell and a foreign one are each named as such."""
+    import lzma
+
+    results, name = _copy_study(tmp_path)
+    found = {name: audit_study(results, name)}
+    assert all(w is None for w in found[name].values())
+    manifest = results / name / MANIFEST
+    doc = json.loads(manifest.read_text())
+    keys = [e["key"] for e in doc["cells"]]
     # a cell whose code fingerprint is not the one today's code gives it
-    second = cells / markers[1].name
-    record = json.loads(second.read_text())
-    second.write_text(json.dumps({**record, "code": "0123456789abcdef"}))
-    made_by = "was made by code 0123456789abcdef, its meta.json names"
-    stale = made_by if _pending(results) else "do not verify.*made by other code"
-    with pytest.raises(AssertionError, match=stale):
-        _check_cells(results)
-    second.write_text(json.dumps(record))
-    _check_cells(results)
-    # damaged rows
-    rows = cells / (markers[1].name.removesuffix(".json") + ".csv.gz")
-    rows.write_bytes(rows.read_bytes()[:-8])
-    with pytest.raises(AssertionError, match="checksum"):
-        _check_cells(results)
-    rows.unlink()
-    second.unlink()
-    # a cell no sweep of the study holds
-    foreign = cells / "ffffffffffffffff.json"
-    foreign.write_text(markers[0].read_text())
-    alien = "do not verify.*ffffffffffffffff" if _pending(results) else "cells of another sweep"
-    with pytest.raises(AssertionError, match=alien):
-        _check_cells(results)
+    doc["cells"][1]["code"] = "0123456789abcdef"
+    manifest.write_text(json.dumps(doc))
+    found = audit_study(results, name)
+    assert kind_of(found[keys[1]]) == "stale" and "0123456789abcdef" in found[keys[1]]
+    # a byte changed in the first cell's rows
+    table = results / name / TABLE
+    text = lzma.decompress(table.read_bytes()).decode()
+    lines = text.split("\n")
+    lines[1] = lines[1][:-1] + ("1" if lines[1][-1] != "1" else "2")
+    table.write_bytes(lzma.compress("\n".join(lines).encode()))
+    found = audit_study(results, name)
+    assert kind_of(found[keys[0]]) == "damaged" and "checksum" in found[keys[0]]
+    # a cell of the sweep left out of the manifest: missing; one no sweep holds: foreign
+    entry = doc["cells"].pop()
+    doc["cells"].insert(0, {**doc["cells"][0], "key": "ffffffffffffffff"})
+    manifest.write_text(json.dumps(doc))
+    found = audit_study(results, name)
+    assert kind_of(found[entry["key"]]) == "missing"
+    assert kind_of(found["ffffffffffffffff"]) in ("mismatched", "foreign")
+    lines = summary({name: found})
+    text = "\n".join(lines)
+    for what in ("damaged", "stale", "missing"):
+        assert f"{name}: 1 {what}" in text or f" {what}:" in text, text
+    assert lines[-1].startswith("the record:")
 
 
 def test_a_meta_naming_other_code_fails_the_record_check(tmp_path):
-    import shutil
-
     name = _finished(RESULTS)[0] if _finished(RESULTS) else pytest.skip("no finished study")
     results, reports = tmp_path / "results", tmp_path / "reports"
-    shutil.copytree(RESULTS / name, results / name)
+    shutil.copytree(RESULTS / name, results / name, ignore=shutil.ignore_patterns("cells"))
     reports.mkdir()
     for suffix in (".ipynb", ".html"):
         shutil.copy(REPORTS / f"{name}{suffix}", reports / f"{name}{suffix}")
@@ -286,6 +321,26 @@ def test_a_meta_naming_other_code_fails_the_record_check(tmp_path):
     meta.write_text(json.dumps({**data, "code_fingerprint": "x" * 16}))
     with pytest.raises(AssertionError, match="today's code gives its cells"):
         _check_record(results, reports)
+    # rows stored twice
+    meta.write_text(json.dumps(data))
+    (results / name / "rows.csv.gz").write_bytes(b"")
+    with pytest.raises(AssertionError, match="rows stored twice"):
+        _check_record(results, reports)
+
+
+def test_a_page_is_never_written_from_a_damaged_store(tmp_path, monkeypatch):
+    """``pages --write`` refuses, naming the cell, when a stored cell is damaged."""
+    import lzma
+
+    results, name = _copy_study(tmp_path)
+    table = results / name / TABLE
+    text = lzma.decompress(table.read_bytes()).decode()
+    table.write_bytes(lzma.compress(text[:-30].encode()))
+    for target in ("RECORD", "README", "GITIGNORE"):
+        monkeypatch.setattr(pages, target, tmp_path / f"{target}.never")
+    with pytest.raises(ValueError, match=f"damaged.*{name}"):
+        pages.write(results)
+    assert not list(tmp_path.glob("*.never"))
 
 
 def test_the_table_shows_a_beyond_the_paper_study_by_its_summary_claims(tmp_path):
@@ -353,7 +408,7 @@ def test_the_headline_shows_each_studys_named_claims_with_its_protocol(tmp_path)
     (tmp_path / "distribution" / "meta.json").write_text(json.dumps({"seeds": 3}))
     assert "; 3 seeds × 20 episodes |" in tool.headline(tmp_path)
     (tmp_path / "distribution" / "claims.json").write_text(json.dumps(claims[1:]))
-    with pytest.raises(SystemExit, match="headline claim"):
+    with pytest.raises(ValueError, match="headline claim"):
         tool.headline(tmp_path)
 
 
@@ -388,3 +443,48 @@ def test_a_claim_with_its_own_protocol_shows_it_in_the_headline_and_the_record(t
         assert shown == list(dict.fromkeys(protocols))  # each protocol once, where it changes
         second = next(r for r in text.splitlines() if spec.headline[2] in r)
         assert f"| {protocols[2]} |" not in second  # the same as the row above's: left blank
+
+
+def test_the_policy_lists_the_shipped_studies_of_the_record_in_figure_order():
+    """The policy's studies are the shipped specs that are part of the record (``record`` not
+    false), in figure order: a spec and the policy cannot drift apart."""
+    from suite.study.spec import STUDIES_DIR, flagged_studies
+
+    assert list(policy().studies) == flagged_studies(STUDIES_DIR)
+    assert record_studies() == list(policy().studies)
+
+
+@pytest.mark.skipif(shutil.which("git") is None, reason="no git")
+def test_a_run_with_nothing_to_do_changes_no_committed_file(tmp_path):
+    """The first command a user runs, on the record as committed: ``python -m suite.study
+    scaling`` reuses every cell and changes no file (not meta.json's commit, not the figures,
+    not the report); ``git status --porcelain`` stays empty."""
+    import sys
+
+    name = "scaling"
+    if name not in _finished(RESULTS):
+        pytest.skip(f"{name} is not finished in the record")
+    (tmp_path / "results").mkdir()
+    shutil.copytree(
+        RESULTS / name, tmp_path / "results" / name, ignore=shutil.ignore_patterns("cells")
+    )
+    (tmp_path / "reports").mkdir()
+    for suffix in (".ipynb", ".html"):
+        shutil.copy(REPORTS / f"{name}{suffix}", tmp_path / "reports" / f"{name}{suffix}")
+    (tmp_path / ".gitignore").write_text((ROOT / ".gitignore").read_text())
+    git = ["git", "-c", "user.email=ci@example.org", "-c", "user.name=ci"]
+    subprocess.run(["git", "init", "-q"], cwd=tmp_path, check=True)
+    subprocess.run([*git, "add", "-A"], cwd=tmp_path, check=True)
+    subprocess.run([*git, "commit", "-qm", "the record"], cwd=tmp_path, check=True)
+    done = subprocess.run(
+        [sys.executable, "-m", "suite.study", name, "--no-progress"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr
+    assert "nothing written" in done.stdout
+    status = subprocess.run(
+        ["git", "status", "--porcelain"], cwd=tmp_path, capture_output=True, text=True
+    )
+    assert status.stdout == "", f"a run that ran nothing changed:\n{status.stdout}"

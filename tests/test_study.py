@@ -246,12 +246,15 @@ def test_killed_study_resumes_without_duplicates(studies, tmp_path):
     assert not (results / "slow" / "rows.csv.xz").exists()
     for marker in done:  # every marked cell has its whole rows file
         assert len(pd.read_csv(marker.with_name(marker.stem + ".csv.gz"))) == 60 * 2
-    stamps = {p: p.stat().st_mtime_ns for p in done}
+    walls = {p.stem: json.loads(p.read_text())["wall_seconds"] for p in done}
     subprocess.run(cmd, check=True, capture_output=True)
     rows = load_rows(results / "slow")
     assert len(rows) == 2 * 4 * 60 * 2
     assert not rows.duplicated(subset=["cell", "episode", "robot"]).any()
-    assert all(p.stat().st_mtime_ns == stamps[p] for p in done)
+    # the finished cells were packed into the table as they were, not run again
+    manifest = json.loads((results / "slow" / "cells.json").read_text())["cells"]
+    assert {e["key"]: e["wall_seconds"] for e in manifest if e["key"] in walls} == walls
+    assert not list(store.glob("*.json"))  # the working area is empty again
     assert json.loads((results / "slow" / "meta.json").read_text())["cells_run_now"] == 8 - len(
         done
     )
@@ -557,10 +560,12 @@ def test_a_spec_that_cannot_be_read_is_left_out_and_stops_only_its_own_run(
     (tmp_path / "studies" / "draft.toml").write_text("kind = [\n")  # not TOML
     with pytest.warns(RuntimeWarning) as caught:
         names = available_studies()
-        record = record_studies()
     said = " | ".join(str(w.message) for w in caught)
     assert "tiny-old.toml: a study's name is letters, digits and underscores" in said
-    assert "draft.toml: not valid TOML" in said
+    record = record_studies()  # the record's policy: it reads no spec of its own folder
+    with pytest.warns(RuntimeWarning) as caught:  # a folder's own `all` reads every spec
+        spec_module.flagged_studies(tmp_path / "studies")
+    assert "draft.toml: not valid TOML" in " | ".join(str(w.message) for w in caught)
     assert "tiny-old" not in names and "draft" in names and "comparison" in names
     shipped = [p.stem for p in spec_module.STUDIES_DIR.glob("*.toml")]
     assert set(record) <= set(shipped) and "comparison" in record and "draft" not in record

@@ -329,11 +329,11 @@ OUTPUT_ROOTS = (
 )
 
 
-def outputs_fingerprint(spec: Any) -> str:
+def outputs_fingerprint(spec: Any, cells: list[dict]) -> str:
     """A digest of what a study's outputs are made of besides its rows: the code of its claims,
     figures and report (declarations included: a method's name and look are in its figures),
-    every method's and input's name and look, and the spec file's text. A run whose cells and
-    rows are unchanged rewrites its outputs only when this changed."""
+    the name and look of every method and input its cells use, and the spec file's text. A run
+    whose cells and rows are unchanged rewrites its outputs only when this changed."""
     from suite.env.inputs import INPUTS
     from suite.methods import METHODS
 
@@ -343,10 +343,12 @@ def outputs_fingerprint(spec: Any) -> str:
         assert path is not None
         text = _canon(_strip_docstrings(ast.parse(path.read_text(encoding="utf-8"))))
         digest.update(name.encode() + b"\0" + text.encode() + b"\0")
-    for name, cls in METHODS.items():
+    methods = {str(c.get("method", "mf_lstm_dqn")) for c in cells}
+    modes = {str(c.get("world", {}).get("obs_mode", "paper")) for c in cells}
+    for name, cls in sorted((m, METHODS[m]) for m in methods if m in METHODS):
         looks = (cls.display, repr(getattr(cls, "style", None)), cls.beyond_paper, cls.summary)
         digest.update(f"method {name}: {looks}".encode() + b"\0")
-    for mode in INPUTS.values():
+    for mode in (INPUTS[m] for m in sorted(modes) if m in INPUTS):
         digest.update(f"input {mode!r}".encode() + b"\0")
     path = getattr(spec, "path", None)
     if path is not None and Path(path).is_file():

@@ -165,7 +165,7 @@ def run_study(
         walls = {k: wall for k, (_, wall) in stored.items()}
         frames = [frame for frame, _ in stored.values()]
         packed = store.pack(keys, frames, cells)
-        made = outputs_fingerprint(spec)
+        made = outputs_fingerprint(spec, cells)
         previous = _meta(out)
         quiet = packed.same and not (todo or store.redone or store.stale_reused)
         if (
@@ -174,6 +174,10 @@ def run_study(
             and _outputs_whole(out, spec, reports_dir, quick)
         ):  # nothing ran and nothing the outputs are made of changed: nothing is written
             store.clear(keys)
+            print(
+                f"{spec.name}: all {len(cells)} cells stored and today's, the outputs up to "
+                "date: nothing written"
+            )
             return out
         rows = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
         state = git_state()

@@ -481,7 +481,20 @@ def available_studies(directory: Path | None = None) -> list[str]:
 
 
 def record_studies(directory: Path | None = None) -> list[str]:
-    """What ``all`` runs: the studies of the record (``record`` not false), in the order of their
+    """What ``all`` runs: the studies of the committed record as its policy lists them
+    (``suite/record/policy.toml``), those with a spec; with a ``directory`` of one's own specs,
+    its studies whose ``record`` is not false, in the order of their paper figures (Fig. 2 to
+    Fig. 6), then by name (a spec that cannot be read is named in a warning and left out)."""
+    if directory is None:
+        from suite.study.policy import policy
+
+        names = set(available_studies())
+        return [name for name in policy().studies if name in names]
+    return flagged_studies(directory)
+
+
+def flagged_studies(directory: Path | None = None) -> list[str]:
+    """The studies whose ``record`` is not false (see ``study_dirs``), in the order of their
     paper figures (Fig. 2 to Fig. 6), then by name. A spec that cannot be read is named in a
     warning and left out."""
     specs = []

@@ -59,9 +59,6 @@ from suite.study.store import STALE, CellStore
 BENCH_DIR = Path(__file__).resolve().parents[1] / "data" / "bench"
 BENCH_FILES = ("learners.csv", "env.csv", "costs.csv")
 
-#: rollouts the ``search`` method plays an episode (the 8 symmetries), where the bench has no
-#: figure of its own
-SEARCH_IMAGES = N_SYMMETRIES
 #: a bench world: (height, width, robots, moves per robot)
 World = tuple[int, int, int, int]
 
@@ -130,17 +127,19 @@ class Rates:
     def eval_rate(self, method: str, config: EnvConfig) -> float | None:
         """Evaluation robot-steps per second of ``method`` in ``config``'s world: costs.csv's
         nearest world, else env.csv's rates (random rollout, SSPG or planner decisions)."""
-        if method == "search" and "search" not in self.evaluation:  # 16 rollouts an episode
-            rate = self.eval_rate("rollout", config)
-            return None if rate is None else rate / SEARCH_IMAGES
+        cls = METHODS.get(method)
+        like = getattr(cls, "costed_like", None)
+        if like is not None and method not in self.evaluation:  # e.g. the search: 8 rollouts
+            other, share = like
+            rate = self.eval_rate(other, config)
+            return None if rate is None else rate * share
         worlds = self.evaluation.get(method, {})
         world = _nearest(list(worlds), config)
         if world is not None:
             rate = worlds[world]
-            planner = method in ("rollout", "search")  # both complete episodes over the grid
+            planner = bool(getattr(cls, "plans_ahead", False))  # completes episodes over the grid
             return rate * _planner_scale(world, config) if planner else rate
-        what = {"sspg": "sspg", "rollout": "planner"}.get(method, "rollout")
-        found = self.env_rate(config, what)
+        found = self.env_rate(config, str(getattr(cls, "bench_env", "rollout")))
         return found[0] if found is not None else None
 
     def play_rate(self, method: str, config: EnvConfig) -> float | None:

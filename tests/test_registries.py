@@ -143,3 +143,25 @@ def test_a_method_must_bring_its_own_look():
     with pytest.raises(ValueError, match="display 'PPO' is 'ppo'"):
         register(Twin)
     assert "twin" not in METHODS and set(INPUTS) >= {"paper", "local"}
+
+
+def test_every_kind_is_one_registered_class_whose_runner_runs_its_cells():
+    """Each kind of study is a class in ``suite.study.kinds.KINDS``; its runner is the module
+    ``suite.study.runners.RUNNERS`` names, with a ``run(cell)``; a kind without a name of its
+    own is refused."""
+    import importlib
+
+    from suite.study.kinds import KINDS, Kind, kind_of, register_kind
+    from suite.study.runners import RUNNERS
+
+    assert list(KINDS) == list(RUNNERS)
+    for name, kind in KINDS.items():
+        assert kind.name == name and kind.runner == RUNNERS[name]
+        assert callable(importlib.import_module(kind.runner).run)
+    with pytest.raises(ValueError, match="kind must be one of"):
+        kind_of("nowhere")
+    with pytest.raises(ValueError, match="a kind needs a name of its own"):
+
+        @register_kind
+        class Again(Kind):
+            name = "evaluate"

@@ -49,8 +49,8 @@ from typing import Any
 
 from suite.env import EnvConfig
 from suite.methods import METHODS
-from suite.methods.symmetry import N_SYMMETRIES
 from suite.study.keys import cell_key
+from suite.study.kinds import kind_of
 from suite.study.runner import result_folder
 from suite.study.spec import StudySpec, expand
 from suite.study.store import STALE, CellStore
@@ -256,48 +256,13 @@ class CellCost:
 
 
 def cell_cost(cell: dict[str, Any], rates: Rates) -> CellCost:
-    """Robot-steps of training and evaluation of a cell, and their seconds at the bench rates."""
-    from suite.study.runners.bounds import bound_world
-
+    """Robot-steps of training and evaluation of a cell (what its kind says it computes), and
+    their seconds at the bench rates."""
     config = EnvConfig.from_dict(cell["world"])
-    per_episode = config.robot_steps_per_episode
-    method, kind = cell["method"], cell["kind"]
-    train_steps = eval_steps = 0
-    evaluated: list[tuple[EnvConfig, int]] = []  # (world, robot-steps evaluated there)
-    played: list[tuple[EnvConfig, int]] = []  # (world, robot-steps a baseline plays batched)
-    bounds: list[tuple[EnvConfig, int, int]] = []
-    if kind == "convergence":
-        train_steps = int(cell["train_episodes"]) * per_episode
-    elif kind == "scaling":
-        train_steps = (int(cell["warmup_episodes"]) + int(cell["timed_episodes"])) * per_episode
-    elif kind == "protocol":  # the learner trains N episodes; a baseline plays N on its starts
-        episodes = int(cell["episodes"])
-        if METHODS[method].learns:
-            train_steps = int(cell["train_episodes"]) * per_episode
-            evaluated.append((config, episodes * per_episode))
-        else:  # its N training episodes many at once (play_baseline), then the evaluation
-            played.append((config, int(cell["train_episodes"]) * per_episode))
-            evaluated.append((config, episodes * per_episode))
-        eval_steps = sum(steps for _, steps in evaluated + played)
-    else:
-        train = cell.get("train")
-        stages = 1
-        if train:
-            if "timesteps" in train:
-                train_steps = int(train["timesteps"])
-            else:
-                train_steps = _episodes_played(cell, int(train["episodes"])) * per_episode
-            budget = int(train.get("episodes", train.get("timesteps", 0)))
-            stages += sum(int(e) < budget for e in train.get("checkpoints", []))
-        episodes = int(cell["episodes"])
-        stages *= _decodes(cell)
-        evaluated.append((config, stages * episodes * per_episode))
-        bounds += [(bound_world(config), int(cell["seed"]), e) for e in range(episodes)]
-        for m in cell.get("transfer_to", []):  # the trained policy with other team sizes
-            there = config.replace(n_robots=int(m))
-            evaluated.append((there, _decodes(cell) * episodes * there.robot_steps_per_episode))
-            bounds += [(bound_world(there), int(cell["seed"]), e) for e in range(episodes)]
-        eval_steps = sum(steps for _, steps in evaluated)
+    method = cell["method"]
+    done = kind_of(cell["kind"]).steps(cell, config)
+    train_steps, evaluated, played, bounds = done.train, done.evaluated, done.played, done.bounds
+    eval_steps = sum(n for _, n in evaluated + played)
     seconds, missing = 0.0, []
     if train_steps:
         found = rates.train_seconds(method, train_steps, config)
@@ -306,28 +271,14 @@ def cell_cost(cell: dict[str, Any], rates: Rates) -> CellCost:
         else:
             missing.append(f"{method} training (learners.csv, costs.csv)")
     for parts, rate_of in ((evaluated, rates.eval_rate), (played, rates.play_rate)):
-        for world, steps in parts:
+        for world, robot_steps in parts:
             rate = rate_of(method, world)
             if rate is not None:
-                seconds += steps / rate
+                seconds += robot_steps / rate
             elif f"{method} evaluation (costs.csv, env.csv)" not in missing:
                 missing.append(f"{method} evaluation (costs.csv, env.csv)")
     seconds += rates.cell_overhead
     return CellCost(train_steps, eval_steps, None if missing else seconds, missing, bounds)
-
-
-def _episodes_played(cell: dict[str, Any], episodes: int) -> int:
-    """The team episodes a learner's budget of ``episodes`` plays (more where it trains in whole
-    batches per round: ``distilled_rollout``'s ``episodes_played``)."""
-    played = getattr(METHODS[cell["method"]], "episodes_played", None)
-    return episodes if played is None else int(played(episodes, cell.get("hyperparameters")))
-
-
-def _decodes(cell: dict[str, Any]) -> int:
-    """Episodes played per evaluation episode: 1, plus the 8 images where the cell also decodes
-    the best of the symmetric starts."""
-    decodings = cell.get("decodings") or ["single"]
-    return sum(N_SYMMETRIES if d == "symmetric" else 1 for d in decodings)
 
 
 def _imitation_episodes(options: dict[str, Any] | None) -> int:

@@ -25,16 +25,25 @@ import sys
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
+
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    model_validator,
+)
 
 from suite.env import EnvConfig
 from suite.env.config import LENGTHSCALE_RANGE, require_int
 from suite.env.inputs import obs_modes
 from suite.meanfield import MeanFieldConfig
 from suite.methods import METHODS, learner
-from suite.methods.base import PAPER_METHOD
-from suite.methods.symmetry import DECODINGS
 from suite.study.keys import cell_key
+from suite.study.kinds import KINDS, kind_of, resolved_hyperparameters  # noqa: F401
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -57,7 +66,6 @@ __all__ = [
 STUDIES_DIR = Path(__file__).resolve().parents[1] / "studies"
 #: where a user's own specs are looked up first, relative to the current folder
 LOCAL_STUDIES = Path("studies")
-KINDS = ("evaluate", "convergence", "scaling", "protocol")
 #: the protocol study's two readings of the paper's start rule
 START_RULES = ("random", "fixed")
 #: what a study name may be: it becomes a folder and a file name
@@ -66,97 +74,119 @@ NAME = re.compile(r"[A-Za-z0-9_]+")
 MIN_PAPER_SEEDS = 5
 
 
-def _axis(doc: str, kind: str, default: Any = ()) -> Any:
-    """A sweep key of ``Scale``: its docstring, how its value is checked (``kind``) and its
-    default."""
-    return field(default=default, metadata={"doc": doc, "kind": kind})
+def _checked(kind: str) -> Any:
+    """How a sweep key of ``Scale`` is checked before pydantic types it: the parser ``kind``
+    (``_PARSERS``), whose ValueError names the file, the table, the key, what it must be and
+    what it was (from the validation context's ``where``)."""
+
+    def check(value: Any, info: ValidationInfo) -> Any:
+        where = (info.context or {}).get("where", "")
+        return _PARSERS[kind](f"{where} {info.field_name}".strip(), value)
+
+    return BeforeValidator(check)
 
 
-@dataclass(frozen=True)
-class Scale:
+class Scale(BaseModel):
     """One scale of a study, ``[paper]`` or ``[quick]``: every key a spec may give, its type and
-    its default. Lists may be given as one value."""
+    its default, as a pydantic model (frozen, no other key allowed). Lists may be given as one
+    value. Each key's check names the file, the table, the key, what it must be and what it was;
+    the checks that tie keys together run after them (``_check``)."""
 
-    seeds: int = _axis("seeds, each a training and evaluation seed of every cell", "count", 1)
-    episodes: int = _axis("evaluation episodes per cell", "count", 10)
-    methods: tuple[str, ...] = _axis("registered methods (``suite.methods.METHODS``)", "methods")
-    robots: tuple[int, ...] | None = _axis(
-        "team sizes (default: the world's ``n_robots``)", "counts", None
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    seeds: Annotated[int, _checked("count")] = Field(
+        1, description="seeds, each a training and evaluation seed of every cell"
     )
-    budget_pct: tuple[float, ...] = _axis("team budgets in percent of the cells, (0, 100]", "pcts")
-    budget: tuple[int, ...] = _axis("moves per robot (a per-robot budget)", "counts")
-    obs_mode: tuple[str, ...] | None = _axis(
-        "the learners' inputs, swept (default: the world's ``obs_mode``)", "modes", None
+    episodes: Annotated[int, _checked("count")] = Field(
+        10, description="evaluation episodes per cell"
     )
-    inputs: dict[str, tuple[str, ...]] = _axis(
-        "learner → its own inputs, instead of the ``obs_mode`` sweep", "inputs", None
+    methods: Annotated[tuple[str, ...], _checked("methods")] = Field(
+        (), description="registered methods (``suite.methods.METHODS``)"
     )
-    train_episodes: int = _axis(
-        "training episodes of a learner that trains in episodes (or with no train_timesteps)",
-        "count",
+    robots: Annotated[tuple[int, ...] | None, _checked("counts")] = Field(
+        None, description="team sizes (default: the world's ``n_robots``)"
+    )
+    budget_pct: Annotated[tuple[float, ...], _checked("pcts")] = Field(
+        (), description="team budgets in percent of the cells, (0, 100]"
+    )
+    budget: Annotated[tuple[int, ...], _checked("counts")] = Field(
+        (), description="moves per robot (a per-robot budget)"
+    )
+    obs_mode: Annotated[tuple[str, ...] | None, _checked("modes")] = Field(
+        None, description="the learners' inputs, swept (default: the world's ``obs_mode``)"
+    )
+    inputs: Annotated[dict[str, tuple[str, ...]], _checked("inputs")] = Field(
+        default_factory=dict,
+        description="learner → its own inputs, instead of the ``obs_mode`` sweep",
+    )
+    train_episodes: Annotated[int, _checked("count")] = Field(
         200,
+        description="training episodes of a learner that trains in episodes (or with no "
+        "train_timesteps)",
     )
-    train_timesteps: int | None = _axis("training robot-steps of the other learners", "count", None)
-    checkpoint_timesteps: tuple[int, ...] = _axis(
-        "robot-steps at which every learner's one training run is also evaluated; every learner, "
-        "MF-LSTM-DQN included, then trains ``train_timesteps`` robot-steps",
-        "counts",
+    train_timesteps: Annotated[int | None, _checked("count")] = Field(
+        None, description="training robot-steps of the other learners"
     )
-    stages: tuple[int, ...] = _axis(
-        "checkpoints (episodes) of one training run, each evaluated (the last is the budget)",
-        "counts",
+    checkpoint_timesteps: Annotated[tuple[int, ...], _checked("counts")] = Field(
+        (),
+        description="robot-steps at which every learner's one training run is also evaluated; "
+        "every learner, MF-LSTM-DQN included, then trains ``train_timesteps`` robot-steps",
     )
-    warmup_episodes: int = _axis("a scaling cell's episodes before timing", "count", 32)
-    timed_episodes: int = _axis("a scaling cell's timed episodes", "count", 64)
-    lengthscale: tuple[float, ...] = _axis(
-        "kernel lengthscales, each at the base grid (one factor at a time)", "lengthscales"
+    stages: Annotated[tuple[int, ...], _checked("counts")] = Field(
+        (),
+        description="checkpoints (episodes) of one training run, each evaluated (the last is "
+        "the budget)",
     )
-    grid: tuple[int, ...] = _axis(
-        "sides of square grids, each at the base lengthscale (one factor at a time)", "grid"
+    warmup_episodes: Annotated[int, _checked("count")] = Field(
+        32, description="a scaling cell's episodes before timing"
     )
-    start_rules: tuple[str, ...] = _axis(
-        "a protocol cell's start rule: a random start for every training episode (Sec. V), or "
-        "fixed start cells per seed (Fig. 4)",
-        "rules",
+    timed_episodes: Annotated[int, _checked("count")] = Field(
+        64, description="a scaling cell's timed episodes"
+    )
+    lengthscale: Annotated[tuple[float, ...], _checked("lengthscales")] = Field(
+        (), description="kernel lengthscales, each at the base grid (one factor at a time)"
+    )
+    grid: Annotated[tuple[int, ...], _checked("grid")] = Field(
+        (), description="sides of square grids, each at the base lengthscale (one factor at a time)"
+    )
+    start_rules: Annotated[tuple[str, ...], _checked("rules")] = Field(
         ("random",),
+        description="a protocol cell's start rule: a random start for every training episode "
+        "(Sec. V), or fixed start cells per seed (Fig. 4)",
     )
-    symmetric_decoding: tuple[str, ...] = _axis(
-        "methods of the sweep an evaluate cell also decodes as the best plan of the 8 symmetric "
-        "images of each start (``suite.methods.symmetry``), beside the episode as played",
-        "methods",
+    symmetric_decoding: Annotated[tuple[str, ...], _checked("methods")] = Field(
+        (),
+        description="methods of the sweep an evaluate cell also decodes as the best plan of the "
+        "8 symmetric images of each start (``suite.methods.symmetry``), beside the episode as "
+        "played",
     )
-    transfer_from: tuple[int, ...] = _axis(
-        "robot counts of the sweep whose learners are also evaluated with every other count",
-        "counts",
+    transfer_from: Annotated[tuple[int, ...], _checked("counts")] = Field(
+        (),
+        description="robot counts of the sweep whose learners are also evaluated with every "
+        "other count",
     )
-
-    def __post_init__(self) -> None:
-        if self.inputs is None:
-            object.__setattr__(self, "inputs", {})
 
     @classmethod
     def keys(cls) -> tuple[str, ...]:
         """Every key a scale table may hold."""
-        return tuple(f.name for f in dataclasses.fields(cls))
+        return tuple(cls.model_fields)
 
     @classmethod
     def parse(cls, where: str, table: Any, world: dict[str, Any]) -> Scale:
         """A scale from its TOML table; ValueError naming the key, what it must be and what it
-        was."""
+        was (the first failing key in the order the keys are declared)."""
         if not isinstance(table, dict):
             raise ValueError(f"{where} must be a table of sweep keys, got {table!r}")
-        unknown = set(table) - set(cls.keys())
-        if unknown:
-            raise ValueError(
-                f"{where} has unknown keys {sorted(unknown)}; allowed: {sorted(cls.keys())}"
-            )
-        values: dict[str, Any] = {}
-        for f in dataclasses.fields(cls):
-            if f.name in table:
-                values[f.name] = _PARSERS[f.metadata["kind"]](f"{where} {f.name}", table[f.name])
-        scale = cls(**values)
-        scale._check(where, world)
-        return scale
+        try:
+            return cls.model_validate(table, context={"where": where, "world": world})
+        except ValidationError as err:
+            raise _refusal(where, err, cls.keys()) from None
+
+    @model_validator(mode="after")
+    def _tied(self, info: ValidationInfo) -> Scale:
+        context = info.context or {}
+        self._check(context.get("where", ""), context.get("world", {}))
+        return self
 
     def _check(self, where: str, world: dict[str, Any]) -> None:
         """What ties the keys together: each learner's inputs, transfer counts, stages."""
@@ -220,6 +250,21 @@ class Scale:
     def inputs_swept(self, world: dict[str, Any]) -> tuple[str, ...]:
         """The swept inputs (the world's ``obs_mode`` when none is given)."""
         return self.obs_mode or (world.get("obs_mode", EnvConfig().obs_mode),)
+
+
+def _refusal(where: str, err: ValidationError, allowed: tuple[str, ...]) -> ValueError:
+    """One line of a scale's validation error: its unknown keys with the keys allowed, else the
+    first failing check's own message (which names the file, table and key)."""
+    errors = err.errors()
+    unknown = [str(e["loc"][0]) for e in errors if e["type"] == "extra_forbidden"]
+    if unknown:
+        return ValueError(f"{where} has unknown keys {sorted(unknown)}; allowed: {sorted(allowed)}")
+    first = errors[0]
+    cause = (first.get("ctx") or {}).get("error")
+    if cause is not None:
+        return ValueError(str(cause))
+    key = " ".join(str(p) for p in first["loc"])
+    return ValueError(f"{where} {key}: {first['msg']}, got {first.get('input')!r}")
 
 
 def _listed(value: Any) -> list[Any]:
@@ -395,37 +440,12 @@ class StudySpec:
         name the learners' robot-step budget where all of them share one. ``seeds``: the run's
         seed count where it overrides the spec's."""
         scale = self.scale(quick)
-        learners = [m for m in scale.methods if METHODS[m].learns]
+        kind = kind_of(self.kind)
         n = int(seeds if seeds is not None else scale.seeds)
         count = f"{n} seed{'s' if n != 1 else ''}"
-        if self.kind in ("evaluate", "protocol"):
+        if kind.evaluates:
             count += f" × {scale.episodes} episode{'s' if scale.episodes != 1 else ''}"
-        if self.kind == "protocol":
-            rules = " and ".join(
-                {"fixed": "fixed starts per seed", "random": "random starts"}[r]
-                for r in scale.start_rules
-            )
-            return (
-                f"the paper's: {rules}; the learner's best of {scale.train_episodes:,} training "
-                "episodes as its final solution, against SSPG's mean and the baselines' best of "
-                f"as many episodes on the same start sets; and its greedy policy; {count}"
-            )
-        starts = self.world.get("starts", "random")
-        where = "fixed starts (one world)" if starts == "fixed" else f"{starts} starts"
-        judged = ""
-        if self.kind == "evaluate" and learners:
-            same = budget and scale.checkpoint_timesteps and scale.train_timesteps
-            after = f" after {scale.train_timesteps:,} robot-steps each" if same else ""
-            judged = f"learners act greedily with their trained policy{after} (no best-of-N)"
-        decoded = ""
-        if self.kind == "evaluate" and scale.symmetric_decoding:
-            names = ", ".join(METHODS[m].display for m in scale.symmetric_decoding)
-            decoded = (
-                f"{names} also as the best plan of the 8 symmetric images of each start, each "
-                "against SSPG decoded alike"
-            )
-            judged = judged.replace(" (no best-of-N)", "")
-        return "; ".join(p for p in (where, judged, decoded, count) if p)
+        return kind.protocol(self, scale, count, budget)
 
     def warnings(self, quick: bool, seeds: int | None = None) -> list[str]:
         """What a reader of this run's numbers must be told (fewer than 5 seeds at paper scale)."""
@@ -535,7 +555,7 @@ def load_spec(name: str, directory: Path | None = None) -> StudySpec:
         raise ValueError(f"{where}: unknown keys {sorted(unknown)}; allowed: {sorted(TOP_KEYS)}")
     kind, check = data.get("kind"), data.get("check")
     if kind not in KINDS:
-        raise ValueError(f"{where}: kind must be one of {KINDS}, got {kind!r}")
+        raise ValueError(f"{where}: kind must be one of {tuple(KINDS)}, got {kind!r}")
     if check not in CHECKS:
         raise ValueError(f"{where}: check must be one of {tuple(CHECKS)}, got {check!r}")
     if kind not in CHECKS[check].kinds:
@@ -553,21 +573,7 @@ def load_spec(name: str, directory: Path | None = None) -> StudySpec:
         raise ValueError(f"{where}: a spec needs a [paper] or a [quick] table, or both")
     scales: dict[str, Scale] = {s: Scale.parse(f"{where}: [{s}]", data[s], world) for s in given}
     for which, scale in scales.items():
-        trained = sum(METHODS[m].learns for m in scale.methods)
-        if kind == "protocol" and trained != 1:
-            raise ValueError(
-                f"{where}: [{which}] a protocol study trains one learner"
-                + (
-                    " and needs a learner among its methods (its training episodes set the "
-                    "start sets the baselines play)"
-                    if trained == 0
-                    else f", got {trained}"
-                )
-            )
-        if kind in ("evaluate", "protocol") and not scale.methods:
-            raise ValueError(
-                f"{where}: [{which}] methods must name at least one method (none given)"
-            )
+        kind_of(kind).check(f"{where}: [{which}]", scale)
     for key in ("figure", "claim"):
         if not isinstance(data.get(key, ""), str):
             raise ValueError(f"{where}: {key} must be a string, got {data[key]!r}")
@@ -721,12 +727,6 @@ def _check_variants(where: str, table: Any) -> dict[str, dict[str, dict[str, Any
     return out
 
 
-def resolved_hyperparameters(spec: StudySpec, method: str) -> dict[str, Any]:
-    """A learner's full hyperparameters in this study: its defaults with the spec's overrides."""
-    defaults = dict(getattr(METHODS[method], "hyperparameters", {}))
-    return {**defaults, **spec.hyperparameters.get(method, {})}
-
-
 # ------------------------------------------------------------------------------- expansion
 def _settings(scale: Scale) -> list[dict[str, Any]]:
     """The budget settings: each ``budget_pct`` (a team budget) and each ``budget`` (moves per
@@ -783,93 +783,4 @@ def _cells_of(
     spec: StudySpec, scale: Scale, config: EnvConfig, seed: int, first: bool, swept: list[str]
 ) -> list[dict[str, Any]]:
     base = {"study": spec.name, "kind": spec.kind, "world": config.to_dict(), "seed": seed}
-    if spec.kind in ("scaling", "convergence"):  # one run of the paper's learner per cell
-        run: dict[str, Any] = {
-            "method": PAPER_METHOD,
-            "hyperparameters": resolved_hyperparameters(spec, PAPER_METHOD),
-        }
-        if spec.kind == "scaling":
-            run["warmup_episodes"] = scale.warmup_episodes
-            run["timed_episodes"] = scale.timed_episodes
-        else:
-            run["train_episodes"] = scale.train_episodes
-        return [base | run]
-    if spec.kind == "protocol":
-        return _protocol_cells(spec, scale, base, config, first, swept)
-    cells = []
-    for method in scale.methods:
-        learns = METHODS[method].learns
-        if not learns and not first:
-            continue  # a heuristic reads no observation: one cell, whatever the input
-        if learns and config.obs_mode not in scale.inputs.get(method, swept):
-            continue  # an input of another learner's own ``inputs``
-        cell = base | {"method": method, "episodes": scale.episodes}
-        if method in scale.symmetric_decoding:  # a cell decoded once keeps its key
-            cell["decodings"] = list(DECODINGS)
-        cell["train"] = _training(scale, method) if learns else None
-        if learns:
-            hyper = resolved_hyperparameters(spec, method)
-            cell["hyperparameters"] = hyper
-            if config.n_robots in scale.transfer_from:
-                sweep = sorted(scale.team_sizes(spec.world))
-                cell["transfer_to"] = [m for m in sweep if m != config.n_robots]
-        cells.append(cell)
-        for name, params in spec.variants.get(method, {}).items() if learns else ():
-            options = {k: v for k, v in params.items() if k != "meanfield"}
-            variant = cell | {"hyperparameters": {**hyper, **options}, "variant": name}
-            if "meanfield" in params:
-                variant["meanfield"] = MeanFieldConfig.from_dict(params["meanfield"]).to_dict()
-            cells.append(variant)
-    return cells
-
-
-def _protocol_cells(
-    spec: StudySpec,
-    scale: Scale,
-    base: dict[str, Any],
-    config: EnvConfig,
-    first: bool,
-    swept: list[str],
-) -> list[dict[str, Any]]:
-    """The paper's protocol: per start rule, the learner trains ``train_episodes`` episodes
-    (keeping its best as the final solution) and every baseline plays as many episodes from the
-    same start sets in the same order, SSPG exploring with the learner's ε schedule; each is
-    also evaluated on ``episodes`` episodes."""
-    learner_name = next(m for m in scale.methods if METHODS[m].learns)
-    hyper = resolved_hyperparameters(spec, learner_name)
-    cells = []
-    for rule in scale.start_rules:
-        world = dict(base["world"], starts=rule)
-        if rule == "fixed":
-            world["start_seed"] = int(base["seed"])  # one set of start cells per seed
-        for method in scale.methods:
-            learns = METHODS[method].learns
-            if not learns and not first:
-                continue  # a heuristic reads no observation: one cell, whatever the input
-            if learns and config.obs_mode not in scale.inputs.get(method, swept):
-                continue  # an input of another learner's own ``inputs``
-            cell = base | {
-                "world": world,
-                "method": method,
-                "start_rule": rule,
-                "episodes": scale.episodes,
-                "train_episodes": scale.train_episodes,
-                # the learner's options: its training, and the ε schedule SSPG explores with
-                "learner": learner_name,
-                "hyperparameters": hyper,
-            }
-            cells.append(cell)
-    return cells
-
-
-def _training(scale: Scale, method: str) -> dict[str, Any]:
-    """How a learner's cell trains: episodes or robot-steps, and any checkpoints evaluated."""
-    if scale.stages:  # the uncertainty study: checkpoints of one training run
-        stages = sorted(set(scale.stages))
-        return {"episodes": stages[-1], "checkpoints": stages}
-    if scale.checkpoint_timesteps:  # one robot-step budget for every learner, and earlier points
-        marks = sorted(set(scale.checkpoint_timesteps))
-        return {"timesteps": scale.train_timesteps, "checkpoints": marks}
-    if METHODS[method].trains_in == "episodes" or scale.train_timesteps is None:
-        return {"episodes": scale.train_episodes}
-    return {"timesteps": scale.train_timesteps}
+    return kind_of(spec.kind).cells(spec, scale, base, config, first, swept)

@@ -121,13 +121,14 @@ class Lazy(Method):
         "an EnvConfig field with a default",
         "a learner option with a default",
         "a study of a new kind",
+        "a new claim check",
         "a claim check",
     ],
 )
 def test_extending_the_suite_changes_no_fingerprint(package, extension):
     """Each way CONTRIBUTING.md says to extend the suite leaves every stored cell's
     fingerprint as it was (and, with ``test_keys``, its key)."""
-    before, kinds = prints(), kind_prints()
+    before, kinds, outputs = prints(), kind_prints(), _outputs()
     if extension == "a method, CONTRIBUTING's way":
         (package / "methods/lazy.py").write_text(LAZY)
         edit(package / "methods/__init__.py", "    rw,\n", "    lazy,\n    rw,\n")
@@ -158,9 +159,29 @@ def test_extending_the_suite_changes_no_fingerprint(package, extension):
             '    "protocol":',
             '    "mine": "suite.study.runners.mine",\n    "protocol":',
         )
+    elif extension == "a new claim check":
+        (package / "study/checks/mine.py").write_text("def claims(rows):\n    return []\n")
+        edit(package / "study/checks/__init__.py", "    ablation,\n", "    ablation,\n    mine,\n")
     else:
         edit(package / "study/checks/comparison.py", "def figures(", "LIMIT = 3\n\n\ndef figures(")
     assert prints() == before and kind_prints() == kinds
+    if extension != "a claim check":  # a check's code does make the outputs of its studies
+        assert _outputs() == outputs  # so no study's outputs are rebuilt either
+
+
+def _outputs() -> str:
+    """The outputs' fingerprint of the comparison study (``outputs_fingerprint``)."""
+    from suite.study.spec import expand, load_spec
+
+    fp.clear_cache()
+    spec = load_spec("comparison")
+    return fp.outputs_fingerprint(spec, expand(spec, quick=True))
+
+
+def test_an_edit_to_a_figure_changes_the_outputs_fingerprint_only(package):
+    before, outputs = prints(), _outputs()
+    edit(package / "study/figures.py", "pad_inches=0.1)", "pad_inches=0.2)")
+    assert prints() == before and _outputs() != outputs
 
 
 def test_a_code_edit_in_the_gp_changes_every_fingerprint(package):

@@ -51,6 +51,7 @@ REGISTRIES: dict[str, tuple[str, ...]] = {
     "suite.methods": ("suite.methods.base",),
     "suite.study": (),
     "suite.study.runners": (),
+    "suite.study.checks": ("suite.study.checks.registry", "suite.study.figures"),
 }
 #: module-level calls that register an entry (a registry's row, not code a cell runs)
 REGISTRATIONS = frozenset({"register_input", "unregister_input", "register_check"})
@@ -319,7 +320,7 @@ def study_fingerprints(cells: list[dict]) -> dict[str, Any]:
     return {"code_fingerprint": digest, "code_fingerprints": prints, "fingerprint_scheme": SCHEME}
 
 
-#: the modules a study's outputs (claims, figures, report, pages) are made by
+#: the modules a study's outputs (claims, figures, report) are made by, with its own check's
 OUTPUT_ROOTS = (
     "suite.study.checks",
     "suite.study.claims",
@@ -329,19 +330,39 @@ OUTPUT_ROOTS = (
 )
 
 
+def _registry_text(name: str, path: Path) -> str:
+    """A registry's canonical text without its registration imports (``from PKG import a, b``
+    of its own submodules): what it computes besides the list of its entries."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    tree.body = [
+        s
+        for s in tree.body
+        if not (
+            isinstance(s, ast.ImportFrom)
+            and s.module == name
+            and all(module_file(f"{name}.{a.name}") is not None for a in s.names)
+        )
+    ] or [ast.Pass()]
+    return _canon(_strip_docstrings(_strip_entries(tree)))
+
+
 def outputs_fingerprint(spec: Any, cells: list[dict]) -> str:
     """A digest of what a study's outputs are made of besides its rows: the code of its claims,
-    figures and report (declarations included: a method's name and look are in its figures),
-    the name and look of every method and input its cells use, and the spec file's text. A run
-    whose cells and rows are unchanged rewrites its outputs only when this changed."""
+    figures and report (canonical, as ``fingerprint`` reads it: a registry's text and its
+    registrations apart), the name and look of every method and input its cells use, and the
+    spec file's text. A run whose cells and rows are unchanged rewrites its outputs only when
+    this changed: adding a method or an input rewrites no study's outputs."""
     from suite.env.inputs import INPUTS
     from suite.methods import METHODS
+    from suite.study.checks import CHECKS
 
     digest = hashlib.sha256(b"outputs-1\0")
-    for name in closure(OUTPUT_ROOTS):
+    check = CHECKS.get(str(getattr(spec, "check", "")))
+    own = (check.claims.__module__,) if check is not None else ()
+    for name in closure((*OUTPUT_ROOTS, *own)):
         path = module_file(name)
         assert path is not None
-        text = _canon(_strip_docstrings(ast.parse(path.read_text(encoding="utf-8"))))
+        text = _registry_text(name, path) if name in REGISTRIES else _module_text(path)
         digest.update(name.encode() + b"\0" + text.encode() + b"\0")
     methods = {str(c.get("method", "mf_lstm_dqn")) for c in cells}
     modes = {str(c.get("world", {}).get("obs_mode", "paper")) for c in cells}

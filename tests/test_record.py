@@ -464,6 +464,11 @@ def test_a_run_with_nothing_to_do_changes_no_committed_file(tmp_path):
     name = "scaling"
     if name not in _finished(RESULTS):
         pytest.skip(f"{name} is not finished in the record")
+    found = {name: _audited(RESULTS, name)}
+    if any(why is not None for why in found[name].values()):  # a run would rerun them: hours
+        pytest.fail(
+            "the record does not verify, so a run would run cells:\n" + "\n".join(summary(found))
+        )
     (tmp_path / "results").mkdir()
     shutil.copytree(
         RESULTS / name, tmp_path / "results" / name, ignore=shutil.ignore_patterns("cells")

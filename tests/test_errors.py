@@ -136,3 +136,31 @@ def test_bad_action_changes_nothing(env):
 def test_bad_render_mode():
     with pytest.raises(ValueError, match=r"render_mode must be None or 'rgb_array'"):
         InfoSamplingEnv(EnvConfig(), render_mode="human")
+
+
+@pytest.mark.parametrize(
+    "method, key, value, message",
+    [
+        ("dqn", "batch_size", True, "batch_size must be an integer ≥ 1, got True"),
+        ("dqn", "learning_starts", -1, "learning_starts must be an integer ≥ 0, got -1"),
+        ("ppo", "gamma", 1.5, "gamma must be a number in [0, 1], got 1.5"),
+        ("ppo", "learning_rate", float("nan"), "learning_rate must be a number, got nan"),
+        ("ppo", "learning_rate", 0, "learning_rate must be a number > 0, got 0"),
+        ("ppo", "ent_coef", -0.1, "ent_coef must be a number ≥ 0, got -0.1"),
+        ("ppo", "policy_kwargs", 3, "policy_kwargs must be a table, got 3"),
+        ("mf_lstm_dqn", "target", 3, "target must be a string, got 3"),
+        ("mf_lstm_dqn", "shared", 1, "shared must be true or false, got 1"),
+    ],
+)
+def test_a_learner_option_is_checked_by_its_pydantic_model(method, key, value, message):
+    """A learner's options are a pydantic model typed by their defaults (``options_model``);
+    a refusal names the option, what it must be and what it was, in one line."""
+    from pydantic import BaseModel
+
+    from suite.study.spec import _check_options, options_model
+
+    assert issubclass(options_model(method), BaseModel)
+    with pytest.raises(ValueError) as caught:
+        _check_options("mine.toml: [hyperparameters.X]", method, {key: value})
+    assert str(caught.value) == f"mine.toml: [hyperparameters.X] {message}"
+    _check_options("mine.toml", "dqn", {"gradient_steps": -1})  # SB3's "as many as env steps"

@@ -19,6 +19,7 @@ changes in the sweep, and changing one hyperparameter reruns that learner's cell
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import re
 import sys
@@ -28,12 +29,18 @@ from pathlib import Path
 from typing import Annotated, Any
 
 from pydantic import (
+    AfterValidator,
     BaseModel,
     BeforeValidator,
     ConfigDict,
     Field,
+    StrictBool,
+    StrictFloat,
+    StrictInt,
+    StrictStr,
     ValidationError,
     ValidationInfo,
+    create_model,
     model_validator,
 )
 
@@ -635,8 +642,7 @@ def _check_hyperparameters(where: str, table: Any) -> dict[str, dict[str, Any]]:
                 f"{where}: [hyperparameters.{method}] has unknown keys {bad}; "
                 f"allowed: {sorted(allowed)}"
             )
-        for key, value in params.items():
-            _check_option(f"{where}: [hyperparameters.{method}] {key}", value, allowed[key], key)
+        _check_options(f"{where}: [hyperparameters.{method}]", method, params)
     return {method: dict(params) for method, params in table.items()}
 
 
@@ -654,31 +660,70 @@ _UNIT = {
 _MAY_BE_ZERO = {"learning_starts"}
 
 
-def _check_option(where: str, value: Any, default: Any, key: str) -> None:
-    """One learner option against its default's type and its range, before any cell runs:
-    ValueError naming the option, what it must be and what it was."""
+def _option_rule(key: str, default: Any) -> tuple[Any, str] | None:
+    """The pydantic type of a learner option, from its default's type and its range, and how a
+    refusal says what it must be; None for an option of any value."""
+
+    def within(ok: Any) -> Any:
+        def check(value: Any) -> Any:
+            if not ok(value):
+                raise ValueError("out of range")
+            return value
+
+        return AfterValidator(check)
+
     if isinstance(default, bool):
-        if not isinstance(value, bool):
-            raise ValueError(f"{where} must be true or false, got {value!r}")
-    elif isinstance(default, int):
+        return StrictBool, "true or false"
+    if isinstance(default, int):
         low = 0 if key in _MAY_BE_ZERO else 1
         # SB3's gradient_steps = -1: as many gradient steps as environment steps
-        if not _is_int(value) or (value < low and not (key == "gradient_steps" and value == -1)):
-            raise ValueError(f"{where} must be an integer ≥ {low}, got {value!r}")
-    elif isinstance(default, float):
-        if not _is_number(value) or not math.isfinite(value):
-            raise ValueError(f"{where} must be a number, got {value!r}")
-        if key in _UNIT and not 0 <= value <= 1:
-            raise ValueError(f"{where} must be a number in [0, 1], got {value!r}")
-        if key == "ent_coef" and value < 0:
-            raise ValueError(f"{where} must be a number ≥ 0, got {value!r}")
-        if key not in _UNIT and key != "ent_coef" and value <= 0:
-            raise ValueError(f"{where} must be a number > 0, got {value!r}")
-    elif isinstance(default, str):
-        if not isinstance(value, str):
-            raise ValueError(f"{where} must be a string, got {value!r}")
-    elif isinstance(default, dict) and not isinstance(value, dict):
-        raise ValueError(f"{where} must be a table, got {value!r}")
+        ok = lambda v: v >= low or (key == "gradient_steps" and v == -1)  # noqa: E731
+        return Annotated[StrictInt, within(ok)], f"an integer ≥ {low}"
+    if isinstance(default, float):
+        if key in _UNIT:
+            ok, what = (lambda v: 0 <= v <= 1), "a number in [0, 1]"
+        elif key == "ent_coef":
+            ok, what = (lambda v: v >= 0), "a number ≥ 0"
+        else:
+            ok, what = (lambda v: v > 0), "a number > 0"
+        finite = lambda v: math.isfinite(v) and ok(v)  # noqa: E731
+        return Annotated[StrictInt | StrictFloat, within(finite)], what
+    if isinstance(default, str):
+        return StrictStr, "a string"
+    if isinstance(default, dict):
+        return dict, "a table"
+    return None
+
+
+@functools.cache
+def options_model(method: str) -> type[BaseModel]:
+    """A learner's options as a pydantic model: each option typed by its default (``_option_rule``),
+    no other key allowed."""
+    defaults = dict(getattr(METHODS[method], "hyperparameters", {}))
+    fields: dict[str, Any] = {}
+    for key, default in defaults.items():
+        rule = _option_rule(key, default)
+        fields[key] = (rule[0] if rule else Any, None)
+    return create_model(
+        f"{METHODS[method].__name__}Options", __config__=ConfigDict(extra="forbid"), **fields
+    )
+
+
+def _check_options(where: str, method: str, params: dict[str, Any]) -> None:
+    """A learner's options (known keys) against their types and ranges, before any cell runs:
+    ValueError naming the option, what it must be and what it was (the first that fails)."""
+    try:
+        options_model(method).model_validate(params)
+    except ValidationError as err:
+        key = str(err.errors()[0]["loc"][0])
+        defaults = getattr(METHODS[method], "hyperparameters", {})
+        default, value = defaults.get(key), params.get(key)
+        rule = _option_rule(key, default)
+        what = rule[1] if rule else "one of its options"
+        finite = _is_number(value) and math.isfinite(value)
+        if isinstance(default, float) and not isinstance(default, bool) and not finite:
+            what = "a number"  # not a number at all: its range is the next thing to say
+        raise ValueError(f"{where} {key} must be {what}, got {value!r}") from None
 
 
 def _check_variants(where: str, table: Any) -> dict[str, dict[str, dict[str, Any]]]:
@@ -710,12 +755,8 @@ def _check_variants(where: str, table: Any) -> dict[str, dict[str, dict[str, Any
                     f"{where}: [variants.{method}] {name} must be a non-empty table of options "
                     f"of {method!r}; unknown: {bad}; allowed: {sorted(allowed)}"
                 )
-            defaults = getattr(METHODS[method], "hyperparameters", {})
-            for key, value in params.items():
-                if key != "meanfield":
-                    _check_option(
-                        f"{where}: [variants.{method}] {name} {key}", value, defaults[key], key
-                    )
+            options = {k: v for k, v in params.items() if k != "meanfield"}
+            _check_options(f"{where}: [variants.{method}] {name}", method, options)
             if "meanfield" in params:
                 try:
                     MeanFieldConfig.from_dict(dict(params["meanfield"]))

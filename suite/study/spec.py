@@ -720,7 +720,7 @@ def _check_options(where: str, method: str, params: dict[str, Any]) -> None:
         default, value = defaults.get(key), params.get(key)
         rule = _option_rule(key, default)
         what = rule[1] if rule else "one of its options"
-        finite = _is_number(value) and math.isfinite(value)
+        finite = _is_number(value) and math.isfinite(float(value))  # type: ignore[arg-type]
         if isinstance(default, float) and not isinstance(default, bool) and not finite:
             what = "a number"  # not a number at all: its range is the next thing to say
         raise ValueError(f"{where} {key} must be {what}, got {value!r}") from None

@@ -164,3 +164,24 @@ def test_a_learner_option_is_checked_by_its_pydantic_model(method, key, value, m
         _check_options("mine.toml: [hyperparameters.X]", method, {key: value})
     assert str(caught.value) == f"mine.toml: [hyperparameters.X] {message}"
     _check_options("mine.toml", "dqn", {"gradient_steps": -1})  # SB3's "as many as env steps"
+
+
+def test_a_scale_gives_only_the_keys_its_kind_reads(tmp_path):
+    """Each kind's typed settings are the sweep keys it reads (``Kind.keys``): a convergence
+    study that names methods is refused, naming the key and the keys it reads; each shipped
+    spec gives only its kind's keys."""
+    from suite.study.kinds import KINDS
+    from suite.study.spec import available_studies, load_spec
+
+    body = 'kind = "convergence"\ncheck = "convergence"\n[quick]\nseeds = 1\ntrain_episodes = 2\n'
+    (tmp_path / "mine.toml").write_text(body)
+    assert load_spec("mine", tmp_path).scale(True).train_episodes == 2
+    (tmp_path / "mine.toml").write_text(body + 'methods = ["rw"]\n')
+    with pytest.raises(ValueError) as caught:
+        load_spec("mine", tmp_path)
+    said = str(caught.value)
+    assert said.startswith("mine.toml: [quick] has keys ['methods'] that a convergence study")
+    assert "'train_episodes'" in said and "'warmup_episodes'" not in said
+    for name in available_studies():
+        load_spec(name)  # every shipped spec keeps to its kind
+    assert "warmup_episodes" in KINDS["scaling"].keys - KINDS["evaluate"].keys

@@ -97,15 +97,32 @@ def _reads(method: str, config: EnvConfig, scale: Scale, first: bool, swept: lis
     return config.obs_mode in scale.inputs.get(method, swept)
 
 
+#: the sweep keys every kind reads: seeds, team sizes, budgets, inputs, world variations
+SWEEP = frozenset({"seeds", "robots", "budget_pct", "budget", "obs_mode", "lengthscale", "grid"})
+
+
 class Kind:
     """How one kind of study is checked, expanded, described and costed."""
 
     #: a spec's ``kind``
     name: ClassVar[str] = ""
+    #: its typed settings: the keys of ``suite.study.spec.Scale`` a scale table of it may give
+    #: (``SWEEP`` and its own)
+    keys: ClassVar[frozenset[str]] = SWEEP
     #: the module whose ``run(cell)`` makes its cells' rows (``suite.study.runners.RUNNERS``)
     runner: ClassVar[str] = ""
     #: its cells play evaluation episodes (its protocol counts them; it needs methods)
     evaluates: ClassVar[bool] = False
+
+    def check_keys(self, where: str, table: dict[str, Any]) -> None:
+        """A scale table gives only this kind's keys (ValueError naming the others and the
+        keys it reads)."""
+        other = sorted(set(table) - self.keys)
+        if other:
+            raise ValueError(
+                f"{where} has keys {other} that a {self.name} study does not read; it reads "
+                f"{sorted(self.keys)}"
+            )
 
     def check(self, where: str, scale: Scale) -> None:
         """What a scale of this kind must hold beyond the scale's own checks (ValueError)."""
@@ -144,6 +161,17 @@ class Evaluate(Kind):
     name = "evaluate"
     runner = "suite.study.runners.evaluate"
     evaluates = True
+    keys = SWEEP | {
+        "episodes",
+        "methods",
+        "inputs",
+        "train_episodes",
+        "train_timesteps",
+        "checkpoint_timesteps",
+        "stages",
+        "symmetric_decoding",
+        "transfer_from",
+    }
 
     def cells(self, spec, scale, base, config, first, swept):
         out = []
@@ -234,6 +262,7 @@ class Convergence(_PaperLearner):
 
     name = "convergence"
     runner = "suite.study.runners.convergence"
+    keys = SWEEP | {"train_episodes"}
 
     def run_settings(self, scale: Scale) -> dict[str, Any]:
         return {"train_episodes": scale.train_episodes}
@@ -248,6 +277,7 @@ class Scaling(_PaperLearner):
 
     name = "scaling"
     runner = "suite.study.runners.scaling"
+    keys = SWEEP | {"warmup_episodes", "timed_episodes"}
 
     def run_settings(self, scale: Scale) -> dict[str, Any]:
         return {"warmup_episodes": scale.warmup_episodes, "timed_episodes": scale.timed_episodes}
@@ -267,6 +297,7 @@ class Protocol(Kind):
     name = "protocol"
     runner = "suite.study.runners.protocol"
     evaluates = True
+    keys = SWEEP | {"episodes", "methods", "inputs", "train_episodes", "start_rules"}
 
     def check(self, where: str, scale: Scale) -> None:
         trained = sum(METHODS[m].learns for m in scale.methods)

@@ -578,7 +578,10 @@ def load_spec(name: str, directory: Path | None = None) -> StudySpec:
     given = [s for s in ("paper", "quick") if s in data]
     if not given:
         raise ValueError(f"{where}: a spec needs a [paper] or a [quick] table, or both")
-    scales: dict[str, Scale] = {s: Scale.parse(f"{where}: [{s}]", data[s], world) for s in given}
+    scales: dict[str, Scale] = {}
+    for s in given:
+        scales[s] = Scale.parse(f"{where}: [{s}]", data[s], world)
+        kind_of(kind).check_keys(f"{where}: [{s}]", data[s])  # this kind's typed settings
     for which, scale in scales.items():
         kind_of(kind).check(f"{where}: [{which}]", scale)
     for key in ("figure", "claim"):

@@ -85,3 +85,25 @@ def test_a_broken_plugin_is_named_in_a_warning_and_left_out(plugin_path, entry, 
         assert load_plugins() == []
     assert message in str(caught[0].message) and entry.split(" =")[0] in str(caught[0].message)
     assert "other_name" not in METHODS
+
+
+def test_installing_a_plugin_stales_no_stored_cell_and_fingerprints_its_own(plugin_path):
+    """A plugin's method joins the registry without changing any other cell's fingerprint; its
+    own cells' fingerprint holds its module's source (edit it, and only its cells change)."""
+    from suite.study import fingerprint as fp
+
+    def prints():
+        fp.clear_cache()
+        return {m: fp.method_fingerprint(m) for m in METHODS}
+
+    before = prints()
+    _install(plugin_path, "stay_north = north_plugin:Stay")
+    assert load_plugins() == ["stay_north"]
+    after = prints()
+    assert {m: p for m, p in after.items() if m != "stay_north"} == before
+    edited = PLUGIN.replace("{agent: 0 for", "{agent: 4 for")
+    (plugin_path / "north_plugin.py").write_text(edited)
+    fp.clear_cache()
+    again = prints()
+    assert again["stay_north"] != after["stay_north"]
+    assert {m: p for m, p in again.items() if m != "stay_north"} == before

@@ -28,7 +28,7 @@ FOREIGN = "foreign: not a cell of its study's sweep today"
 def audit_study(results: Path, name: str, sweep: bool = True) -> dict[str, str | None]:
     """Key → None (ok) or why not, for every stored cell of study ``name`` in ``results``, and
     (``sweep``) every cell of today's sweep that is not stored ("missing")."""
-    store = CellStore(results / name / "cells", create=False)
+    store = CellStore(results / name / "cells")
     found = store.audit()
     if sweep:
         keys = {cell_key(c) for c in expand(load_spec(name), quick=False)}

@@ -26,7 +26,7 @@ def table(study: str, results: Path, by: str = "n_robots") -> pd.DataFrame:
     from suite.study.store import CellStore
 
     folder = results / study / "cells"
-    store = CellStore(folder, create=False)
+    store = CellStore(folder)
     found = list(store.manifest().values())
     if not folder.is_dir() and not found:
         raise ValueError(

@@ -407,7 +407,7 @@ def _replace(body: str, start: str, end: str, text: str) -> str:
 
 def held_headline(readme: str) -> str:
     """What the README holds between the headline markers."""
-    return readme.split(HEADLINE_START, 1)[1].split(HEADLINE_END, 1)[0].strip()
+    return held(readme, HEADLINE_START, HEADLINE_END)
 
 
 def write(results: Path) -> list[Path]:

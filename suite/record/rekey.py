@@ -80,7 +80,7 @@ def rekey_study(results: Path, name: str, reports: Path | None = None) -> dict[s
     spec = load_spec(name)
     cells = expand(spec, quick=False)
     keys = [cell_key(c) for c in cells]
-    store = CellStore(home / "cells", create=False)
+    store = CellStore(home / "cells")
     legacy = _legacy_cells(home / "cells") if not (home / MANIFEST).is_file() else {}
     meta = json.loads((home / "meta.json").read_text())
     commit = str(meta.get("git_commit", ""))
@@ -125,12 +125,18 @@ def rekey_study(results: Path, name: str, reports: Path | None = None) -> dict[s
     where = same_claims(claims, strip)
     if where:
         raise ValueError(f"{name}: its claims would change: {where}")
-    # write: the working area holds the re-keyed cells, then they are packed into the table
-    for key, cell, record, made in records:
-        store.write(key, cell, frames[keys.index(key)], float(record["wall_seconds"]), made)
-    packed = store.pack(keys, frames, [cell for _, cell, _, _ in records])
-    packed.write()
-    store.clear(keys)
+    # write: the table and manifest of the re-keyed cells, each stamped with today's fingerprint
+    stamped = {
+        key: {
+            "cell": cell,
+            "rows": len(frame),
+            "code": cell_fingerprint(cell),
+            "wall_seconds": float(record["wall_seconds"]),
+            "commit": made,
+        }
+        for (key, cell, record, made), frame in zip(records, frames)
+    }
+    store.pack(keys, frames, [cell for _, cell, _, _ in records], stamped).write()
     for marker in (home / "cells").glob("*.json"):
         marker.unlink()
     for rows_file in (home / "cells").glob("*.csv.gz"):
@@ -173,12 +179,3 @@ def rekey_study(results: Path, name: str, reports: Path | None = None) -> dict[s
 def rekey(results: Path, studies: list[str], reports: Path | None = None) -> list[dict]:
     """Re-key each study (see ``rekey_study``)."""
     return [rekey_study(results, name, reports) for name in studies]
-
-
-def fresh(results: Path, name: str) -> bool:
-    """Whether every stored cell of a study already has today's key and fingerprint."""
-    store = CellStore(results / name / "cells", create=False)
-    return all(
-        cell_key(e["cell"]) == k and e.get("code") == cell_fingerprint(e["cell"])
-        for k, e in store.manifest().items()
-    ) and bool(store.manifest())

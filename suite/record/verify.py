@@ -24,7 +24,7 @@ import pandas as pd
 
 from suite.study.policy import policy
 from suite.study.spec import record_studies
-from suite.study.store import CellStore
+from suite.study.store import CellStore, finding
 from suite.study.table import TEXT_COLUMNS
 
 
@@ -72,7 +72,7 @@ def stored_cells(results: Path, studies: Iterable[str]) -> list[Drawn]:
     """Every cell of the studies' manifests."""
     out = []
     for name in studies:
-        store = CellStore(results / name / "cells", create=False)
+        store = CellStore(results / name / "cells")
         for key, entry in store.manifest().items():
             out.append(Drawn(name, key, entry["cell"], float(entry["wall_seconds"])))
     return out
@@ -111,15 +111,13 @@ def rerun(results: Path, drawn: Drawn) -> tuple[list[str], float]:
     """(the differences, seconds) of one drawn cell rerun with today's code."""
     from suite.study.cells import run_cell
 
-    store = CellStore(results / drawn.study / "cells", create=False)
+    store = CellStore(results / drawn.study / "cells")
     why = store.check(drawn.key, drawn.cell)
-    if why is not None and not why.startswith("made by other code"):
+    if finding(why) not in ("ok", "stale"):  # a stale cell is what a rerun tells about
         return [f"stored: {why}"], 0.0
     stored = store.read(drawn.key)[0]
     start = time.perf_counter()
     _, rows, _ = run_cell(drawn.cell)
     seconds = time.perf_counter() - start
     fresh = pd.read_csv(io.StringIO(rows.to_csv(index=False)), dtype=TEXT_COLUMNS)
-    if "path" in fresh:  # the stored table gives JSON text back
-        fresh["path"] = fresh["path"].astype(object)
     return compare(stored, fresh), seconds

@@ -391,7 +391,7 @@ def plan(
     rates = rates if rates is not None else load_rates(results_dir)
     cells = expand(spec, quick, seeds)
     folder = result_folder(results_dir, spec.name, quick)
-    store = CellStore(folder / "cells", reuse_stale=reuse_stale, create=False)
+    store = CellStore(folder / "cells", reuse_stale=reuse_stale)
     status: list[str | None] = []
     for cell in cells:
         why = store.check(cell_key(cell), cell)

@@ -101,6 +101,12 @@ def _reads(method: str, config: EnvConfig, scale: Scale, first: bool, swept: lis
 SWEEP = frozenset({"seeds", "robots", "budget_pct", "budget", "obs_mode", "lengthscale", "grid"})
 
 
+def _starts(spec: StudySpec) -> str:
+    """How a study's protocol names its start cells."""
+    starts = spec.world.get("starts", "random")
+    return "fixed starts (one world)" if starts == "fixed" else f"{starts} starts"
+
+
 class Kind:
     """How one kind of study is checked, expanded, described and costed."""
 
@@ -144,9 +150,7 @@ class Kind:
 
     def protocol(self, spec: StudySpec, scale: Scale, count: str, budget: bool) -> str:
         """Under which protocol its verdicts are reached (``count``: its seeds and episodes)."""
-        starts = spec.world.get("starts", "random")
-        where = "fixed starts (one world)" if starts == "fixed" else f"{starts} starts"
-        return f"{where}; {count}"
+        return f"{_starts(spec)}; {count}"
 
     def steps(self, cell: dict[str, Any], config: EnvConfig) -> Steps:
         """What one of its cells computes, for the dry run."""
@@ -199,8 +203,6 @@ class Evaluate(Kind):
         return out
 
     def protocol(self, spec, scale, count, budget):
-        starts = spec.world.get("starts", "random")
-        where = "fixed starts (one world)" if starts == "fixed" else f"{starts} starts"
         judged = ""
         if any(METHODS[m].learns for m in scale.methods):
             same = budget and scale.checkpoint_timesteps and scale.train_timesteps
@@ -214,7 +216,7 @@ class Evaluate(Kind):
                 "against SSPG decoded alike"
             )
             judged = judged.replace(" (no best-of-N)", "")
-        return "; ".join(p for p in (where, judged, decoded, count) if p)
+        return "; ".join(p for p in (_starts(spec), judged, decoded, count) if p)
 
     def steps(self, cell, config):
         from suite.study.runners.bounds import bound_world

@@ -77,9 +77,6 @@ class CellStore:
 
     folder: Path
     reuse_stale: bool = False
-    #: False: only read what is there, as ``--dry-run`` does (kept for callers; the working
-    #: area is made by the first ``write`` either way)
-    create: bool = True
     #: key → why a stored cell was not reused (damaged, mismatched or made by other code)
     redone: dict[str, str] = field(default_factory=dict)
     #: keys of cells made by other code and kept because ``reuse_stale`` was given
@@ -180,11 +177,6 @@ class CellStore:
                     continue
         return out
 
-    def table_rows(self) -> pd.DataFrame | None:
-        """The table's rows as they are (None if it does not verify as a whole)."""
-        table = self._the_table() if self.manifest() else None
-        return None if table is None or isinstance(table, str) else table[1]
-
     def _check_entry(self, key: str, cell: dict[str, Any], entry: dict[str, Any]) -> str | None:
         if str(entry.get("key")) != key or not isinstance(entry.get("cell"), dict):
             return f"{MISMATCHED}: its manifest entry belongs to another cell"
@@ -201,13 +193,17 @@ class CellStore:
             return f"{DAMAGED}: {TABLE} holds {last - first} of its rows, not {entry.get('rows')}"
         if block_checksum(lines[first + 1 : last + 1]) != entry.get("sha256"):
             return f"{DAMAGED}: its rows in {TABLE} do not have the recorded checksum"
-        mine = self._rows_of(key)
-        if "cell" not in mine or not (mine["cell"] == key).all():
+        return self._accept(key, cell, self._rows_of(key), entry.get("code"))
+
+    def _accept(self, key: str, cell: dict[str, Any], rows: pd.DataFrame, code: Any) -> str | None:
+        """The last checks of a stored cell whose files are whole: its rows carry its key (then
+        they are kept for ``read``), and today's code gives it the fingerprint ``code``."""
+        if "cell" not in rows or not (rows["cell"] == key).all():
             return f"{MISMATCHED}: the rows are not this cell's"
-        self._verified[key] = mine
+        self._verified[key] = rows
         now = cell_fingerprint(cell)
-        if entry.get("code") != now:
-            return f"{STALE} ({entry.get('code')}, now {now})"
+        if code != now:
+            return f"{STALE} ({code}, now {now})"
         return None
 
     # ------------------------------------------------------------------ the working area
@@ -259,13 +255,9 @@ class CellStore:
             rows = pd.read_csv(io.BytesIO(gzip.decompress(data)), dtype=TEXT_COLUMNS)
         except (OSError, EOFError, zlib.error, ValueError, pd.errors.ParserError):
             return f"{DAMAGED}: the rows file does not decompress or parse"
-        if len(rows) != recorded[2] or "cell" not in rows or not (rows["cell"] == key).all():
+        if len(rows) != recorded[2]:
             return f"{MISMATCHED}: the rows are not this cell's"
-        self._verified[key] = rows
-        now = cell_fingerprint(cell)
-        if record.get("code") != now:
-            return f"{STALE} ({record.get('code')}, now {now})"
-        return None
+        return self._accept(key, cell, rows, record.get("code"))
 
     # ------------------------------------------------------------------ both
     def check(self, key: str, cell: dict[str, Any]) -> str | None:
@@ -353,14 +345,19 @@ class CellStore:
 
     # ------------------------------------------------------------------ packing
     def pack(
-        self, keys: Sequence[str], frames: Sequence[pd.DataFrame], cells: Sequence[dict]
+        self,
+        keys: Sequence[str],
+        frames: Sequence[pd.DataFrame],
+        cells: Sequence[dict],
+        records: dict[str, dict[str, Any]] | None = None,
     ) -> Packed:
         """The table and manifest of exactly these cells (in this order), to be written by
         ``Packed.write``; ``Packed.same`` says whether the files already hold them, line for
-        line (then writing them changes nothing)."""
+        line (then writing them changes nothing). Each cell's record (settings, fingerprint,
+        wall time, commit) is its stored one, or ``records[key]`` where given."""
         entries = []
         for key, cell in zip(keys, cells):
-            record = self.entry(key)
+            record = records[key] if records is not None else self.entry(key)
             entries.append(
                 {
                     "key": key,

@@ -103,11 +103,15 @@ def mean_action_batch(
     n_worlds, n = actions.shape
     onehot = np.zeros((n_worlds, n, N_ACTIONS))
     np.put_along_axis(onehot, actions[..., None], 1.0, axis=-1)
-    if radius is None:
-        weights = np.ones((1, n, n))
-    else:
-        d2 = np.sum((positions[:, :, None, :] - positions[:, None, :, :]) ** 2, axis=-1)
-        weights = (d2 <= radius**2).astype(np.float64)
+    if radius is None:  # every other robot (and itself): counts of whole numbers, exact
+        count = n if include_self else n - 1
+        if count == 0:
+            return np.zeros_like(onehot)
+        total = onehot.sum(axis=1, keepdims=True)
+        total = np.broadcast_to(total, onehot.shape) if include_self else total - onehot
+        return total / count
+    d2 = np.sum((positions[:, :, None, :] - positions[:, None, :, :]) ** 2, axis=-1)
+    weights = (d2 <= radius**2).astype(np.float64)
     if not include_self:
         weights = weights * (1.0 - np.eye(n))[None]
     counts = weights.sum(axis=-1, keepdims=True)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from suite.env import MOVES, EnvConfig, InfoSamplingEnv
-from suite.gp import ConditioningError, GridPrior, InformationState, mutual_information
+from suite.gp import ConditioningError, GridPrior, InformationState, compiled, mutual_information
 from suite.gp import reference as ref
 
 N_CASES = 240
@@ -243,3 +243,83 @@ def test_condition_number_is_the_dense_covariances_on_many_random_priors():
         prior = GridPrior(h, w, ell, float(rng.uniform(0.5, 2.0)), nugget)
         want = np.linalg.cond(prior.covariance())
         assert prior.condition_number == pytest.approx(want, rel=1e-6 if want < 1e8 else 1e-3)
+
+
+# ------------------------------------------------------------ compiled kernels against numpy
+@pytest.mark.skipif(not compiled.ENABLED, reason="numba is not installed or SUITE_COMPILED=0")
+@pytest.mark.parametrize("seed", range(12))
+def test_compiled_push_gives_the_numpy_paths_bits(seed, monkeypatch):
+    """``BatchedConditioner.push`` through ``suite.gp.compiled`` and through numpy, from the
+    same worlds: the same bits in every row, diagonal, visited mask and returned value, over
+    whole episodes with revisits, off-grid moves and cells shared within a timestep."""
+    from suite.gp.batched import BatchedInformationState
+
+    rng = np.random.default_rng(500 + seed)
+    height, width = (int(x) for x in rng.integers(2, 9, size=2))
+    n_cells = height * width
+    n_robots, worlds = int(rng.integers(1, min(5, n_cells) + 1)), int(rng.integers(1, 6))
+    prior = GridPrior(
+        height, width, float(rng.uniform(0.4, 2.0)), 1.0, float(10 ** -rng.uniform(3, 7))
+    )
+    reward = ("mi_gain", "eq4")[seed % 2]
+    steps = int(rng.integers(1, 6))
+    starts = np.stack([rng.choice(n_cells, n_robots, replace=False) for _ in range(worlds)])
+    moves = rng.integers(0, n_cells, size=(steps, worlds, n_robots))
+    on_grid = rng.random((steps, worlds, n_robots)) > 0.2
+    got = {}
+    for enabled in (True, False):
+        monkeypatch.setattr(compiled, "ENABLED", enabled)
+        state = BatchedInformationState(prior, reward, worlds, n_robots * (steps + 1))
+        state.reset(starts)
+        rewards = [state.visit(moves[t], on_grid[t]) for t in range(steps)]
+        cond = state.conditioner
+        got[enabled] = (np.stack(rewards), cond._v[:, : cond.k].copy(), cond.diag.copy())
+        got[enabled] += (cond.conditioned.copy(),)
+    for a, b in zip(got[True], got[False]):
+        np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.skipif(not compiled.ENABLED, reason="numba is not installed or SUITE_COMPILED=0")
+@pytest.mark.parametrize("seed", range(20))
+def test_compiled_greedy_step_agrees_with_the_numpy_lookahead(seed, monkeypatch):
+    """``BatchedPlan.greedy`` (deterministic SSPG's move, one compiled pass per world) against
+    its numpy path (``gains``, the tie rule, ``place``) over whole planned episodes from several
+    starting worlds: the same moves, the same rewards to 1e-12."""
+    from suite.env.rules import move_table
+    from suite.gp.batched import BatchedInformationState, BatchedPlan, PlanStart
+
+    rng = np.random.default_rng(900 + seed)
+    height, width = (int(x) for x in rng.integers(3, 9, size=2))
+    n_cells = height * width
+    n_robots, starts_n = int(rng.integers(1, min(5, n_cells) + 1)), int(rng.integers(1, 4))
+    prior = GridPrior(
+        height, width, float(rng.uniform(0.4, 2.0)), 1.0, float(10 ** -rng.uniform(3, 7))
+    )
+    reward = ("mi_gain", "eq4")[seed % 2]
+    steps = int(rng.integers(1, 5))
+    base = BatchedInformationState(prior, reward, starts_n, n_robots * (steps + 2))
+    base.reset(np.stack([rng.choice(n_cells, n_robots, replace=False) for _ in range(starts_n)]))
+    base.visit(
+        rng.integers(0, n_cells, size=(starts_n, n_robots)), np.ones((starts_n, n_robots), bool)
+    )
+    owner = rng.integers(0, starts_n, size=int(rng.integers(1, 7)))
+    here0 = rng.integers(0, n_cells, size=(len(owner), n_robots))
+    table = move_table(height, width)
+    got = {}
+    for enabled in (True, False):
+        monkeypatch.setattr(compiled, "ENABLED", enabled)
+        plan = BatchedPlan(
+            PlanStart(base, np.arange(starts_n)), len(owner), n_robots * steps, owner
+        )
+        here, log = here0.copy(), []
+        for _ in range(steps):
+            plan.begin_timestep(n_robots)
+            for j in range(n_robots):
+                cells, rewards = plan.greedy(here[:, j], 1e-12, table)
+                here[:, j] = cells
+                log.append((cells.copy(), rewards.copy()))
+            plan.end_timestep()
+        got[enabled] = log
+    for (cells_a, rew_a), (cells_b, rew_b) in zip(got[True], got[False]):
+        np.testing.assert_array_equal(cells_a, cells_b)
+        np.testing.assert_allclose(rew_a, rew_b, rtol=0, atol=1e-12)

@@ -30,8 +30,8 @@ from suite.env.rules import (
     observations,
     team_gain_features,
 )
-from suite.gp import ConditioningError, mutual_information
-from suite.gp.batched import BatchedInformationState, factor_block, singular
+from suite.gp import ConditioningError, compiled, mutual_information
+from suite.gp.batched import BatchedInformationState, factor_block, matmul, singular
 from suite.gp.prior import DENSE_CELLS
 from suite.seeding import world_rng
 
@@ -264,16 +264,21 @@ class VectorisedWorlds(WorldBatch):
         if self._timestep >= self.budget:  # nothing left to plan: the gains input's
             return self._state.gains(cells, ok), ok
         state = self._state
-        conds = [c for c in (state.covariance, state.precision) if c is not None]
+        cond = state.conditioner  # Σ's worlds, then Λ's for mi_gain
         m = len(MOVES)
         u = cells.reshape(e, n * m)  # the candidate cells U (0 off the grid; never read then)
-        blocks, diags = [], []
-        for cond in conds:
-            vu = np.take_along_axis(cond._v[:, : cond.k], u[:, None, :], axis=2)  # (E, k, 8n)
-            blocks.append(cond.matrix[u[:, :, None], u[:, None, :]] - vu.transpose(0, 2, 1) @ vu)
-            diags.append(np.take_along_axis(cond.diag, u, axis=1))
-        block, diag = np.concatenate(blocks), np.concatenate(diags)  # (K·E, 8n, 8n), (K·E, 8n)
-        k = len(conds)
+        k = cond.n_matrices
+        uu = np.concatenate([u] * k)  # (K·E, 8n)
+        if compiled.ENABLED:  # the same gathers, row by row (suite.gp.compiled)
+            vu = np.empty((k * e, cond.k, n * m))
+            compiled.columns(cond._v, cond.k, uu, vu)
+            prior = np.empty((k * e, n * m, n * m))
+            compiled.block(cond._flat, cond._which, uu, prior)
+        else:
+            vu = np.take_along_axis(cond._v[:, : cond.k], uu[:, None, :], axis=2)  # (K·E, k, 8n)
+            prior = cond.matrices[cond._which[:, None, None], uu[:, :, None], uu[:, None, :]]
+        block = prior - matmul(vu.transpose(0, 2, 1), vu)  # (K·E, 8n, 8n)
+        diag = np.take_along_axis(cond.diag, uu, axis=1)  # (K·E, 8n)
         rows = np.arange(k * e)
         worlds = np.arange(e)
         visited = state.visited

@@ -6,6 +6,8 @@ cannot drift apart; the tests still compare them step by step.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from suite.env.config import MOVES, EnvConfig
@@ -82,15 +84,28 @@ def observations(
 
 def move_targets(config: EnvConfig, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The cell each of the 8 moves of every robot reaches, (E, n, 8) flat indices (0 where the
-    move leaves the grid), and the on-grid mask."""
-    target = positions[..., None, :] + np.array(MOVES)  # (E, n, 8, 2)
+    move leaves the grid), and the on-grid mask: two lookups in ``move_table``."""
+    positions = np.asarray(positions)
+    cells, ok = move_table(config.height, config.width)
+    here = positions[..., 0] * config.width + positions[..., 1]
+    return cells[here], ok[here]
+
+
+@functools.lru_cache(maxsize=64)
+def move_table(height: int, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """For every cell of a height × width grid, the cell each of the 8 moves reaches, (N, 8)
+    flat indices (0 where the move leaves the grid), and the on-grid mask (read-only)."""
+    rows, cols = np.divmod(np.arange(height * width), width)
+    target = np.stack([rows, cols], axis=-1)[:, None, :] + np.array(MOVES)  # (N, 8, 2)
     ok = (
         (target[..., 0] >= 0)
-        & (target[..., 0] < config.height)
+        & (target[..., 0] < height)
         & (target[..., 1] >= 0)
-        & (target[..., 1] < config.width)
+        & (target[..., 1] < width)
     )
-    return np.where(ok, target[..., 0] * config.width + target[..., 1], 0), ok
+    cells = np.where(ok, target[..., 0] * width + target[..., 1], 0)
+    cells.flags.writeable = ok.flags.writeable = False
+    return cells, ok
 
 
 def move_gain_features(gains: np.ndarray, ok: np.ndarray, scale: float) -> np.ndarray:

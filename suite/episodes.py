@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -63,11 +63,18 @@ def evaluate(
     policy = make(method, config) if isinstance(method, str) else method
     env = InfoSamplingEnv(config)
     columns = config_columns(config)
+    # a wrapper that acts as a method (``suite.methods.symmetry.SymmetricDecoding``) plays alone
+    together = getattr(policy, "episodes_together", lambda _: 1)(config)
+    together = together if can_vectorise(config) else 1
     rows = []
+    played = _played_together(config, policy, seeds, together) if together > 1 else None
     for episode, episode_seed in enumerate(tqdm(seeds, desc=policy.name, disable=not progress)):
-        start = time.perf_counter()
-        result = run_episode(env, policy, episode_seed)
-        wall = time.perf_counter() - start
+        if played is None:
+            start = time.perf_counter()
+            result = run_episode(env, policy, episode_seed)
+            wall = time.perf_counter() - start
+        else:
+            result, wall = next(played)
         for robot, robot_return in enumerate(result["robot_returns"]):
             rows.append(
                 {
@@ -86,6 +93,36 @@ def evaluate(
                 }
             )
     return pd.DataFrame(rows)
+
+
+def _played_together(
+    config: EnvConfig, policy: Method, seeds: Sequence[int], together: int
+) -> Iterator[tuple[dict[str, Any], float]]:
+    """``run_episode``'s results of ``seeds`` and each one's share of the wall time, the episodes
+    played ``together`` at a time on vectorised worlds through ``policy.act_worlds`` (the same
+    start cells, and world w drawing from ``method_rng(seeds[w])`` as its episode alone would)."""
+    for first in range(0, len(seeds), together):
+        chunk = [int(s) for s in seeds[first : first + together]]
+        start = time.perf_counter()
+        worlds = VectorisedWorlds(config, len(chunk))
+        worlds.reset(chunk)
+        rngs = [method_rng(s) for s in chunk]
+        done = False
+        while not done:
+            _, _, done = worlds.step(policy.act_worlds(worlds, rngs))
+        returns = worlds.returns()
+        results = [
+            {
+                "robot_returns": returns[w].copy(),
+                "team_return": float(returns[w].sum()),
+                "objective": worlds.objective(w),
+                "paths": [list(map(list, p)) for p in worlds.paths(w)],
+            }
+            for w in range(len(chunk))
+        ]
+        wall = (time.perf_counter() - start) / len(chunk)
+        for result in results:
+            yield result, wall
 
 
 def play_baseline(

@@ -1,5 +1,7 @@
 """Every registered method, picked up from the registry; the baselines' defining behaviour."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -156,7 +158,7 @@ def test_rollout_completion_is_deterministic_sspg():
     the same paths and, to rounding, the same rewards."""
     from suite.evaluate import run_episode
     from suite.gp.batched import BatchedPlan, PlanStart
-    from suite.methods.rollout import greedy_step
+    from suite.methods.rollout import greedy_step, neighbours
 
     for case, cfg in _small_worlds(30, seed=1):
         env = InfoSamplingEnv(cfg)
@@ -165,14 +167,16 @@ def test_rollout_completion_is_deterministic_sspg():
         planner = make("rollout", cfg)
         base = planner._sync(env)
         plan = BatchedPlan(PlanStart(base), 2, cfg.n_robots * cfg.budget_moves)
-        positions = np.repeat(env.positions[None].copy(), 2, axis=0)
-        paths = [[tuple(p)] for p in positions[0]]
+        here = env.positions[:, 0] * cfg.width + env.positions[:, 1]
+        cells = np.repeat(here[None], 2, axis=0)
+        table = neighbours(cfg)
+        paths = [[tuple(p)] for p in env.positions]
         total = np.zeros(2)
         for _ in range(cfg.budget_moves):
             plan.begin_timestep(cfg.n_robots)
             for j in range(cfg.n_robots):
-                total += greedy_step(plan, positions, j, cfg, 1e-12)
-                paths[j].append(tuple(positions[0, j]))
+                total += greedy_step(plan, cells, j, table, 1e-12)
+                paths[j].append(divmod(int(cells[0, j]), cfg.width))
             plan.end_timestep()
         assert [list(map(list, p)) for p in paths] == want["paths"]
         assert total == pytest.approx([want["team_return"]] * 2, abs=1e-9)
@@ -238,3 +242,53 @@ def test_deterministic_sspg_ignores_the_episode_generator():
             obs, *_ = env.step(method.act(env, obs))
         paths.add(str(env.paths))
     assert len(paths) == 1
+
+
+@pytest.mark.parametrize(
+    "method, options",
+    [
+        ("sspg", {}),
+        ("sspg", {"tie_break": "first"}),
+        ("sspg", {"epsilon": 0.3}),
+        ("rw", {}),
+        ("rollout", {}),
+        ("rollout", {"width": 2, "horizon": 2}),
+    ],
+)
+def test_episodes_played_together_are_the_episodes_played_alone(method, options):
+    """``evaluate`` plays a seed's episodes together where the method has ``act_worlds`` (SSPG
+    and RW 32 at a time, the rollout up to 16): the rows are those of the episodes played one at
+    a time by ``run_episode`` through ``act``: the same paths and objectives, each episode
+    drawing from its own generator, the returns to 1e-12."""
+    from suite.evaluate import run_episode
+    from suite.seeding import episode_seeds
+
+    episodes = 6 if method == "rollout" else 40  # 40: SSPG's and RW's batches of 32 and 8
+    for case, cfg in _small_worlds(3 if method == "rollout" else 6, seed=21):
+        policy = make(method, cfg, **options)
+        assert policy.episodes_together(cfg) > 1
+        together = evaluate(cfg, policy, episodes, seed=case)
+        env = InfoSamplingEnv(cfg)
+        alone = [
+            run_episode(env, make(method, cfg, **options), s) for s in episode_seeds(case, episodes)
+        ]
+        teams = together.groupby("episode", sort=True)
+        for (_, rows), want in zip(teams, alone):
+            assert [json.loads(p) for p in rows["path"]] == want["paths"]
+            assert rows["objective"].iloc[0] == want["objective"]
+            np.testing.assert_allclose(rows["robot_return"], want["robot_returns"], atol=1e-12)
+
+
+def test_a_decoding_wrapper_plays_its_episodes_alone():
+    """``SymmetricDecoding`` acts as the method it wraps but has no ``act_worlds``: ``evaluate``
+    plays its episodes one at a time, and they are its episodes played by ``run_episode``."""
+    from suite.evaluate import run_episode
+    from suite.methods.symmetry import decoded
+    from suite.seeding import episode_seeds
+
+    cfg = EnvConfig(height=5, width=5, n_robots=2, budget=4, starts="random")
+    rows = evaluate(cfg, decoded(make("sspg", cfg), "symmetric"), 3, seed=4)
+    env = InfoSamplingEnv(cfg)
+    for (_, team), s in zip(rows.groupby("episode"), episode_seeds(4, 3)):
+        want = run_episode(env, decoded(make("sspg", cfg), "symmetric"), s)
+        assert [json.loads(p) for p in team["path"]] == want["paths"]

@@ -17,6 +17,9 @@ from suite.looks import Family, Style
 from suite.meanfield import MeanFieldConfig
 from suite.seeding import unseeded_rng
 
+#: the episodes a baseline's ``act_worlds`` plays at once in an evaluation (SSPG's, RW's)
+WORLDS_TOGETHER = 32
+
 
 class Method(ABC):
     """A way for a whole team to act, one timestep at a time.
@@ -81,6 +84,17 @@ class Method(ABC):
     @abstractmethod
     def act(self, env: InfoSamplingEnv, observations: dict[str, np.ndarray]) -> dict[str, int]:
         """One action per live agent, in ``env.agents`` order."""
+
+    def episodes_together(self, config: EnvConfig) -> int:
+        """How many episodes of ``config`` ``act_worlds`` plays at once (1: it has no
+        ``act_worlds``, and an evaluation plays every episode alone through ``act``)."""
+        return 1
+
+    def act_worlds(self, worlds: Any, rngs: Sequence[np.random.Generator]) -> np.ndarray:
+        """The team's moves (E, n) in every world of a ``suite.env.batch.VectorisedWorlds``,
+        world w's episode drawing from ``rngs[w]`` exactly as ``act`` draws from the episode's
+        generator: the episodes ``act`` plays one at a time, move for move, played together."""
+        raise NotImplementedError(f"method {self.name!r} plays one episode at a time (act)")
 
 
 class Learner(Method):

@@ -25,17 +25,26 @@ this base policy). Ties happen on symmetric worlds and, late in an episode, when
 neighbour of a robot is visited (all gains 0), so the guarantee is against the deterministic SSPG,
 not per episode against the random one.
 
-**Speed.** The E candidate moves are E copies of the GP state, advanced together
+**Speed.** The candidate moves are copies of the GP state, advanced together
 (``suite.gp.batched.BatchedPlan``): within a timestep each robot's 8 gains come from the
 timestep's pending block in O(|P|·k) a cell, and the block joins the factor in one batched product
-per timestep. The planner keeps its own copy of the episode's GP state and brings it up to date
-from ``env.paths`` at every call, so it also picks up an episode it did not start, and it reads
-nothing else of the world than its config, positions, paths and timestep: it acts on an
-``InfoSamplingEnv`` and on a world of a ``WorldBatch`` alike (``suite.methods.imitation`` uses it
-as the expert inside a learner's VecEnv).
+per timestep. ``decide`` plans every world it is given at once: an evaluation plays a seed's
+episodes together (``act_worlds``, up to ``PLAN_EPISODES``), so each call serves the candidates
+of all of them (E = episodes × candidates). A candidate's completion is not played where its
+score is known: the base move's completion is the winning completion of the decision before in
+the timestep (robot i's base move is the move the base policy made for it there). The base
+policy's steps of a completion run as one compiled pass per world where numba is present
+(``BatchedPlan.greedy``; numpy otherwise). The planner keeps its own copy of the episode's GP
+state and brings it up to date from ``env.paths`` at every call, so it also picks up an episode
+it did not start, and it reads nothing else of the world than its config, positions, paths and
+timestep: it acts on an ``InfoSamplingEnv`` and on a world of a ``WorldBatch`` alike
+(``suite.methods.imitation`` uses it as the expert inside a learner's VecEnv).
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -43,32 +52,38 @@ from suite.env import EnvConfig, InfoSamplingEnv
 from suite.env.batch import can_vectorise
 from suite.env.config import MOVES, require_int
 from suite.env.env import prior_of
-from suite.env.rules import move_targets
+from suite.env.rules import move_table
 from suite.gp.batched import BatchedInformationState, BatchedPlan, PlanStart
 from suite.looks import Style
 from suite.methods.base import Method, register
 from suite.methods.symmetry import N_SYMMETRIES, SymmetricDecoding
 
 
+def neighbours(config: EnvConfig) -> tuple[np.ndarray, np.ndarray]:
+    """The cell each of the 8 moves reaches from every cell, (N, 8) flat indices (0 where the move
+    leaves the grid), and the on-grid mask (``suite.env.rules.move_table``)."""
+    return move_table(config.height, config.width)
+
+
 def greedy_step(
     plan: BatchedPlan,
-    positions: np.ndarray,
+    cells: np.ndarray,
     robot: int,
-    config: EnvConfig,
+    table: tuple[np.ndarray, np.ndarray],
     tie_tol: float,
 ) -> np.ndarray:
     """Deterministic SSPG's move for ``robot`` in each of E planned worlds: the on-grid move of
     largest gain, the lowest action index among gains within ``tie_tol`` of it. Moves the robot
-    in ``positions`` (E, n, 2) and places it on ``plan``; returns each world's reward."""
-    cells, ok = move_targets(config, positions[:, robot])  # (E, 8)
-    gains = plan.gains(cells, ok)
-    masked = np.where(ok, gains, -np.inf)
-    best = masked.max(axis=1, keepdims=True)
-    choice = np.argmax(masked >= best - tie_tol, axis=1)  # the first of the ties
-    rewards = plan.place(choice)
-    chosen = cells[np.arange(len(choice)), choice]
-    positions[:, robot] = np.stack(np.divmod(chosen, config.width), axis=-1)
+    in ``cells`` (E, n) (flat cells) and places it on ``plan``; returns each world's reward.
+    ``table`` is ``neighbours(config)``."""
+    chosen, rewards = plan.greedy(cells[:, robot], tie_tol, table)
+    cells[:, robot] = chosen
     return rewards
+
+
+#: the most episodes an evaluation plans together, and the memory their completions may take
+PLAN_EPISODES = 16
+PLAN_BYTES = 512 * 2**20
 
 
 @register
@@ -144,63 +159,111 @@ class Rollout(Method):
         self._base, self._history = None, []
 
     # ----------------------------------------------------------------------------- acting
-    def _plan(
-        self, base: PlanStart, env: InfoSamplingEnv, decided: list[int], n_worlds: int
-    ) -> tuple[BatchedPlan, np.ndarray]:
-        """E copies of the state at the timestep's start with robots ``0..len(decided)−1`` moved
-        to the cells ``decided``, and their positions (E, n, 2)."""
-        n, last = env.n_robots, env.budget
-        end = last if self.horizon is None else min(last, env.timestep + self.horizon)
-        plan = BatchedPlan(base, n_worlds, n * (end - env.timestep))
-        plan.begin_timestep(n)
-        positions = np.repeat(env.positions[None].copy(), n_worlds, axis=0)
-        for j, cell in enumerate(decided):
-            cells = np.full((n_worlds, 1), cell)
-            plan.gains(cells, np.ones((n_worlds, 1), dtype=bool))
-            plan.place(np.zeros(n_worlds, dtype=np.intp))
-            positions[:, j] = divmod(cell, env.width)
-        return plan, positions
-
     def act(self, env: InfoSamplingEnv, observations: dict[str, np.ndarray]) -> dict[str, int]:
-        base = PlanStart(self._sync(env))
-        n = env.n_robots
-        t, last = env.timestep, env.budget
+        here = env.positions[:, 0] * env.width + env.positions[:, 1]
+        team = self.decide(self._sync(env), here[None], env.timestep, env.config)[0]
+        return dict(zip(env.possible_agents, team.tolist()))
+
+    def episodes_together(self, config: EnvConfig) -> int:
+        """As many episodes as keep a completion's rows (Σ and Λ, stored twice, for up to 8
+        candidates an episode) within ``PLAN_BYTES``, at most ``PLAN_EPISODES``."""
+        rows = 2 * 2 * len(MOVES) * config.visits_per_episode * config.n_cells * 8
+        return max(1, min(PLAN_EPISODES, PLAN_BYTES // rows))
+
+    def act_worlds(self, worlds: Any, rngs: Sequence[np.random.Generator]) -> np.ndarray:
+        """The team's moves (E, n) in every world of ``worlds``, planned together (the rollout
+        draws nothing: ``rngs`` is unused)."""
+        positions = worlds.positions
+        here = positions[..., 0] * worlds.config.width + positions[..., 1]
+        return self.decide(worlds._state, here, worlds.timestep, worlds.config)
+
+    def decide(
+        self, state: BatchedInformationState, here: np.ndarray, t: int, config: EnvConfig
+    ) -> np.ndarray:
+        """The rollout's moves (S, n) for the robots at cells ``here`` (S, n) in each of the S
+        worlds of ``state`` at timestep ``t``, every world's candidates and completions stepped
+        together (E = the candidates of all S worlds per call)."""
+        cfg = config
+        table = neighbours(cfg)
+        s, n = here.shape
+        last = cfg.budget_moves
         end = last if self.horizon is None else min(last, t + self.horizon)
-        decided: list[int] = []  # cells the robots before this one move to
-        actions = {}
-        for i, agent in enumerate(env.possible_agents):
-            reach, on_grid = move_targets(env.config, env.positions[i])
-            moves = np.flatnonzero(on_grid)
-            cells = reach[moves]
+        start = PlanStart(state, np.arange(s))
+        capacity = n * (end - t)
+        worlds = np.arange(s)
+        actions = np.zeros((s, n), dtype=np.intp)
+        decided = np.zeros((s, n), dtype=np.intp)  # cells the robots before this one move to
+        # the score of the next robot's base move (its completion's return from its move on),
+        # where known: the winning completion of the decision before, in this timestep
+        tail, known = np.zeros(s), np.zeros(s, dtype=bool)
+
+        workspace: dict[str, np.ndarray] = {}  # one plan alive at a time: they share rows
+
+        def plan_from(owner: np.ndarray, i: int) -> tuple[BatchedPlan, np.ndarray]:
+            """Copies of the worlds ``owner`` at the timestep's start with robots 0..i−1 moved
+            to their decided cells, and the copies' robot cells."""
+            plan = BatchedPlan(start, len(owner), capacity, owner, workspace)
+            plan.begin_timestep(n)
+            ones = np.ones((len(owner), 1), dtype=bool)
+            for j in range(i):
+                plan.gains(decided[owner, j, None], ones)
+                plan.place(np.zeros(len(owner), dtype=np.intp))
+            cells = here[owner].copy()
+            cells[:, :i] = decided[owner, :i]
+            return plan, cells
+
+        for i in range(n):
+            reach, on_grid = table[0][here[:, i]], table[1][here[:, i]]  # (S, 8)
             # immediate gains: the base move first, then by gain (ties by action index)
-            plan, _ = self._plan(base, env, decided, 1)
-            gains = plan.gains(cells[None], np.ones((1, len(cells)), dtype=bool))[0]
-            best = gains.max()
-            base_move = int(np.argmax(gains >= best - self.tie_tol))
-            order = [base_move] + [
-                int(m) for m in np.argsort(-gains, kind="stable") if m != base_move
-            ]
-            if self.width is not None:
-                order = order[: self.width]
-            if len(order) == 1:
-                choice = base_move
-            else:
-                plan, positions = self._plan(base, env, decided, len(order))
-                cand = cells[np.array(order)]
+            plan, _ = plan_from(worlds, i)
+            gains = np.where(on_grid, plan.gains(reach, on_grid), -np.inf)
+            del plan  # its rows are the workspace's
+            best = gains.max(axis=1, keepdims=True)
+            base_move = np.argmax(gains >= best - self.tie_tol, axis=1)
+            ranked = np.argsort(-gains, axis=1, kind="stable")
+            orders = []
+            for w in range(s):
+                order = [int(base_move[w])] + [
+                    int(m) for m in ranked[w, : on_grid[w].sum()] if m != base_move[w]
+                ]
+                orders.append(order if self.width is None else order[: self.width])
+            sizes = np.array([len(o) for o in orders])
+            choice = base_move.copy()
+            # the base move's completion is the last decision's winning one (its robot i moved
+            # as the base policy moves it): where that score is known it is not played again
+            run = sizes > 1
+            played = [(o[1:] if known[w] else o) if run[w] else [] for w, o in enumerate(orders)]
+            counts = np.array([len(o) for o in played])
+            if counts.sum():
+                owner = np.repeat(worlds, counts)
+                plan, cells = plan_from(owner, i)
+                cand = reach[owner, np.concatenate(played).astype(np.intp)]
                 plan.gains(cand[:, None], np.ones((len(cand), 1), dtype=bool))
                 score = plan.place(np.zeros(len(cand), dtype=np.intp))
-                positions[:, i] = np.stack(np.divmod(cand, env.width), axis=-1)
+                cells[:, i] = cand
                 for j in range(i + 1, n):
-                    score += greedy_step(plan, positions, j, env.config, self.tie_tol)
+                    score += greedy_step(plan, cells, j, table, self.tie_tol)
                 for _ in range(t + 1, end):
                     plan.end_timestep()
                     plan.begin_timestep(n)
                     for j in range(n):
-                        score += greedy_step(plan, positions, j, env.config, self.tie_tol)
-                k = int(np.argmax(score))
-                choice = order[k] if score[k] > score[0] + self.improve_tol else base_move
-            decided.append(int(cells[choice]))
-            actions[agent] = int(moves[choice])
+                        score += greedy_step(plan, cells, j, table, self.tie_tol)
+                del plan
+                first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+            for w in range(s):
+                if run[w]:
+                    mine = score[first[w] : first[w] + counts[w]]
+                    if known[w]:
+                        mine = np.concatenate([[tail[w]], mine])
+                    k = int(np.argmax(mine))
+                    k = k if mine[k] > mine[0] + self.improve_tol else 0
+                    choice[w] = orders[w][k]
+                    tail[w], known[w] = mine[k], True
+                # what the chosen completion earns after robot i's move: the base move's score
+                # at the next decision
+                tail[w] -= gains[w, choice[w]]
+            decided[:, i] = reach[worlds, choice]
+            actions[:, i] = choice
         return actions
 
 

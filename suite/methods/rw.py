@@ -5,11 +5,15 @@ The robots neither communicate nor read the Gaussian process.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
 import numpy as np
 
-from suite.env import InfoSamplingEnv
+from suite.env import EnvConfig, InfoSamplingEnv
+from suite.env.rules import move_targets
 from suite.looks import Style
-from suite.methods.base import Method, register
+from suite.methods.base import WORLDS_TOGETHER, Method, register
 
 
 @register
@@ -25,3 +29,14 @@ class RandomWaypoint(Method):
             allowed = np.flatnonzero(env.on_grid(i))
             actions[agent] = int(self.rng.choice(allowed))
         return actions
+
+    def episodes_together(self, config: EnvConfig) -> int:
+        return WORLDS_TOGETHER
+
+    def act_worlds(self, worlds: Any, rngs: Sequence[np.random.Generator]) -> np.ndarray:
+        _, ok = move_targets(worlds.config, worlds.positions)  # (E, n, 8)
+        out = np.empty(ok.shape[:2], dtype=np.intp)
+        for w, rng in enumerate(rngs):  # act's draws, robot by robot, world by world
+            for i in range(ok.shape[1]):
+                out[w, i] = int(rng.choice(np.flatnonzero(ok[w, i])))
+        return out

@@ -11,11 +11,14 @@ the protocol study's best-of-N selection.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
 import numpy as np
 
 from suite.env import EnvConfig, InfoSamplingEnv
 from suite.looks import Style
-from suite.methods.base import Method, register
+from suite.methods.base import WORLDS_TOGETHER, Method, register
 
 TIE_BREAKS = ("random", "first")
 
@@ -73,3 +76,27 @@ class SharedStatePredictiveGreedy(Method):
                 plan.place(i, action)
                 actions[agent] = action
         return actions
+
+    def episodes_together(self, config: EnvConfig) -> int:
+        return WORLDS_TOGETHER
+
+    def act_worlds(self, worlds: Any, rngs: Sequence[np.random.Generator]) -> np.ndarray:
+        moves: list[np.ndarray] = []
+
+        def choose(i: int, gains: np.ndarray, on_grid: np.ndarray) -> np.ndarray:
+            # act's choice and draws, world by world, each after the earlier robots' moves
+            best = np.where(on_grid, gains, -np.inf).max(axis=1)
+            tied = on_grid & (gains >= best[:, None] - self.tie_tol)
+            out = np.empty(len(rngs), dtype=np.intp)
+            for w, rng in enumerate(rngs):
+                ties = np.flatnonzero(tied[w])
+                first = len(ties) == 1 or self.tie_break == "first"
+                action = int(ties[0] if first else rng.choice(ties))
+                if self.epsilon and rng.random() < self.epsilon:
+                    action = int(rng.choice(np.flatnonzero(on_grid[w])))
+                out[w] = action
+            moves.append(out)
+            return out
+
+        worlds._team_gains(choose)
+        return np.stack(moves, axis=1)

@@ -1,5 +1,6 @@
 """The benchmark runs and writes its table (speed is reported, never asserted)."""
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -20,6 +21,37 @@ def test_bench_env_quick_writes_table(tmp_path):
     # the planner and the plain rollout made the same decisions (run() raises otherwise)
     assert (saved["rollout_episode_seconds"] > 0).all()
     assert "speedup" in bench_env.format_table(table)
+    roof = pd.read_csv(tmp_path / "roofline.csv")
+    assert list(roof["benchmark"]) == ["vecenv_step", "sspg_evaluation", "rollout_evaluation"]
+    assert (roof["flops_per_unit"] > 0).all() and (roof["roofline"] > 0).all()
+    assert "roofline" in bench_env.format_table(table)
+
+
+def test_the_roofline_counts_the_flops_of_the_shapes_it_logs():
+    """The flop count is 2·w·r·i·c per logged product, the conditioners log every batched
+    product while ``products()`` is open and nothing after, and the VecEnv step's count is the
+    formula from its shapes: per timestep and matrix, 2·E·n·k·N (the factor's product) and
+    2·E·n·n·N (L⁻¹G), k the columns conditioned before it."""
+    from suite.bench import roofline
+    from suite.env import EnvConfig
+    from suite.env.batch import VectorisedWorlds
+
+    assert roofline.flops([(2, 3, 4, 5), (1, 1, 1, 1)]) == 2 * 2 * 3 * 4 * 5 + 2
+    cfg = EnvConfig(height=5, width=6, n_robots=3, budget=4)
+    worlds = VectorisedWorlds(cfg, 4)
+    with roofline.products() as log:
+        worlds.reset([1, 2, 3, 4])
+        for _ in range(cfg.budget_moves):
+            worlds.step(np.zeros((4, 3), dtype=np.int64))
+    e, n, big_n, k_mats = 4, 3, cfg.n_cells, 2  # mi_gain: Σ and Λ
+    want = sum(
+        2 * k_mats * e * n * (n * t) * big_n * (t > 0) + 2 * k_mats * e * n * n * big_n
+        for t in range(cfg.budget_moves + 1)
+    )
+    assert roofline.flops(log) == want
+    worlds.reset([1, 2, 3, 4])  # closed: nothing more is logged
+    assert roofline.flops(log) == want
+    assert roofline.product_seconds(log) > 0
 
 
 @pytest.mark.slow

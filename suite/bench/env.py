@@ -7,6 +7,10 @@ every candidate move and the episode completed by deterministic SSPG through the
 the same process on fewer steps; the ratio is what the table reports. Rollout decisions are timed
 on the same states for both (every fourth timestep of one episode); ``rollout_episode_seconds``
 is the whole episode's time.
+
+Beside it, ``roofline.csv`` (``suite.bench.roofline``): the VecEnv step, SSPG's and the rollout's
+evaluation, each one's flops counted from the shapes of its products, the GFLOP/s it achieves and
+its ``roofline``, that rate over a batched product of the same shapes timed in the same process.
 """
 
 from __future__ import annotations
@@ -27,6 +31,8 @@ from suite.gp import reference
 from suite.io import write_csv_atomic
 from suite.methods import make
 from suite.seeding import method_rng
+
+from . import roofline
 
 
 @dataclass(frozen=True)
@@ -223,6 +229,9 @@ def run(quick: bool = False, out_dir: str | Path = "results/bench") -> pd.DataFr
             )
     table = pd.DataFrame(rows)
     write_csv_atomic(table, Path(out_dir) / "env.csv")
+    roof = roofline.run(quick=quick)
+    write_csv_atomic(roof, Path(out_dir) / "roofline.csv")
+    table.attrs["roofline"] = roof
     return table
 
 
@@ -236,4 +245,14 @@ def format_table(table: pd.DataFrame) -> str:
             f"{world:<22} {r.benchmark:<28} {r.fast_per_s:>10.0f} {r.naive_per_s:>10.2f} "
             f"{r.speedup:>8.0f}× {r.peak_mib:>9.1f}"
         )
+    if "roofline" in table.attrs:
+        roof = table.attrs["roofline"]
+        world = roof.iloc[0]
+        lines += [
+            "",
+            f"roofline ({world.height}×{world.width}, {world.n_robots} robots, budget "
+            f"{world.budget_pct:g}%): the products' flops over the wall time, against a batched "
+            "product of the same shapes timed beside it",
+            roofline.format_table(roof),
+        ]
     return "\n".join(lines)

@@ -55,6 +55,11 @@ def _parser() -> argparse.ArgumentParser:
     )
     rekey.add_argument("--study", action="append", help="only this study (repeatable)")
     rekey.add_argument("--no-report", action="store_true", help="do not rebuild the reports")
+    rekey.add_argument(
+        "--why",
+        default=REKEY_WHY,
+        help="what changed, recorded in each study's meta.json (default: %(default)r)",
+    )
     promote = sub.add_parser("promote", help="move a finished remake (remake/) over the record")
     promote.add_argument("--apply", action="store_true", help="move it (default: only say)")
     estimates = sub.add_parser(
@@ -123,11 +128,15 @@ def _verify(args: argparse.Namespace, results: Path) -> int:
     return 1 if bad else 0
 
 
+#: what a re-key records by default
+REKEY_WHY = "today's code computes the same rows (verified by rerunning a sample)"
+
+
 def _rekey(args: argparse.Namespace, results: Path) -> int:
     from suite.record.rekey import rekey
 
     reports = None if args.no_report else results.parent / "reports"
-    for done in rekey(results, _studies(args), reports):
+    for done in rekey(results, _studies(args), reports, why=args.why):
         print(f"{done['study']}: {done['cells']} cells re-keyed")
     return 0
 

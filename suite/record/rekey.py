@@ -33,6 +33,8 @@ from suite.study.table import load_rows
 
 #: the rows file of the layout before issue 47
 LEGACY_ROWS = "rows.csv.gz"
+#: what issue 47's re-key recorded
+LEGACY_WHY = "keys without defaults, per-kind fingerprints, one table per study"
 
 
 def _legacy_cells(folder: Path) -> dict[str, dict[str, Any]]:
@@ -73,9 +75,12 @@ def same_claims(a: Any, b: Any, where: str = "claims") -> str:
     return "" if a == b else f"{where}: {a!r} != {b!r}"
 
 
-def rekey_study(results: Path, name: str, reports: Path | None = None) -> dict[str, Any]:
-    """Re-key one study of ``results`` (converting a legacy layout); returns what was done.
-    ValueError, before anything is written, if its rows or claims would change."""
+def rekey_study(
+    results: Path, name: str, reports: Path | None = None, why: str = LEGACY_WHY
+) -> dict[str, Any]:
+    """Re-key one study of ``results`` (converting a legacy layout); returns what was done,
+    ``why`` recorded in its meta.json. ValueError, before anything is written, if its rows or
+    claims would change."""
     home = results / name
     spec = load_spec(name)
     cells = expand(spec, quick=False)
@@ -165,7 +170,7 @@ def rekey_study(results: Path, name: str, reports: Path | None = None) -> dict[s
         {
             "git_commit": state["git_commit"],
             "cells": len(keys),
-            "what": "keys without defaults, per-kind fingerprints, one table per study",
+            "what": why,
         }
     )
     write_json_atomic(home / "meta.json", meta, default=str)
@@ -176,6 +181,8 @@ def rekey_study(results: Path, name: str, reports: Path | None = None) -> dict[s
     return {"study": name, "cells": len(keys), "legacy": bool(legacy)}
 
 
-def rekey(results: Path, studies: list[str], reports: Path | None = None) -> list[dict]:
+def rekey(
+    results: Path, studies: list[str], reports: Path | None = None, why: str = LEGACY_WHY
+) -> list[dict]:
     """Re-key each study (see ``rekey_study``)."""
-    return [rekey_study(results, name, reports) for name in studies]
+    return [rekey_study(results, name, reports, why) for name in studies]

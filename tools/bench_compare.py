@@ -44,7 +44,7 @@ def vecenv():
     venv.seed(0)
     venv.reset()
     rng = np.random.default_rng(0)
-    steps = 4 * config.budget_moves
+    steps = 16 * config.budget_moves  # 16 episodes: a shorter run is too noisy to compare
     for _ in range(steps):
         masks = venv.action_masks()
         venv.step(np.argmax(np.where(masks, rng.random(masks.shape), -1.0), axis=1))
@@ -105,12 +105,16 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("before", type=Path, help="the other checkout (its root folder)")
     parser.add_argument("--repeats", type=int, default=3, help="alternations (default 3)")
+    parser.add_argument(
+        "--workloads", nargs="+", choices=WORKLOADS, default=list(WORKLOADS), help="(default: all)"
+    )
     args = parser.parse_args()
     if not (args.before / "suite" / "__init__.py").is_file():
         parser.error(f"before: {str(args.before)!r} is not a checkout of the suite")
-    rates: dict[str, dict[str, list[float]]] = {w: {"before": [], "after": []} for w in WORKLOADS}
+    chosen = [w for w in WORKLOADS if w in args.workloads]
+    rates: dict[str, dict[str, list[float]]] = {w: {"before": [], "after": []} for w in chosen}
     for repeat in range(args.repeats):
-        for name in WORKLOADS:
+        for name in chosen:
             rates[name]["before"].append(timed(args.before.resolve(), name))
             rates[name]["after"].append(timed(None, name))
             print(
@@ -128,7 +132,7 @@ def main() -> int:
         f"\n{'workload':<20} {'before /s':>10} {'after /s':>10} {'ratio':>7} "
         f"{'roofline before':>16} {'after':>6}"
     )
-    for name in WORKLOADS:
+    for name in chosen:
         before = statistics.median(rates[name]["before"])
         after = statistics.median(rates[name]["after"])
         if name in table.index:

@@ -81,7 +81,7 @@ def workloads(config: EnvConfig, quick: bool) -> list[Workload]:
     from suite.episodes import evaluate
     from suite.vecenv import MeanFieldVecEnv
 
-    n_worlds, episodes = 16, (2 if quick else 4)
+    n_worlds, episodes = 16, (2 if quick else 16)
 
     def vecenv() -> int:
         venv = MeanFieldVecEnv(config.replace(obs_mode="paper"), n_worlds)

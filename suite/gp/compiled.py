@@ -21,8 +21,17 @@ the one that runs, and it stays the reference the tests compare with.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
 
 import numpy as np
+
+#: where numba keeps the compiled kernels: the user's cache, never the installed package
+CACHE_DIR = (
+    Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "mfis-suite" / "numba"
+)
+os.environ.setdefault("NUMBA_CACHE_DIR", str(CACHE_DIR))
 
 try:  # numba is a dependency; a checkout without it runs the numpy path
     from numba import njit
@@ -32,9 +41,23 @@ except ImportError:  # pragma: no cover - exercised where numba is absent
 #: whether ``BatchedConditioner.push`` uses the kernels
 ENABLED = njit is not None and os.environ.get("SUITE_COMPILED", "1") != "0"
 
+
+def _kernel(**options: Any) -> Callable[[Callable], Callable]:
+    """numba's ``njit`` with its cache where a cache folder can be written, without elsewhere
+    (the kernels are then compiled once per process)."""
+
+    def decorate(function: Callable) -> Callable:
+        try:
+            return njit(cache=True, nogil=True, **options)(function)
+        except RuntimeError:  # no writable cache folder
+            return njit(cache=False, nogil=True, **options)(function)
+
+    return decorate
+
+
 if njit is not None:
 
-    @njit(cache=True, nogil=True)
+    @_kernel()
     def gather(
         flat: np.ndarray,
         rows: np.ndarray,
@@ -62,7 +85,7 @@ if njit is not None:
                     f = 1.0 if fresh[w, i] else 0.0
                     vb[w, i, j] = row[cells[w, i]] * f
 
-    @njit(cache=True, nogil=True)
+    @_kernel()
     def finish(
         new: np.ndarray,
         chol: np.ndarray,
@@ -115,7 +138,7 @@ if njit is not None:
                 if seen[col]:
                     diag[w, col] = 0.0
 
-    @njit(cache=True, nogil=True)
+    @_kernel()
     def columns(v: np.ndarray, k: int, cells: np.ndarray, out: np.ndarray) -> None:
         """out[w, l, j] = v[w, l, cells[w, j]] for l < k: the whitened rows at the cells."""
         n_worlds, m = cells.shape
@@ -126,7 +149,7 @@ if njit is not None:
                 for a in range(m):
                     dst[a] = row[cells[w, a]]
 
-    @njit(cache=True, nogil=True)
+    @_kernel()
     def block(flat: np.ndarray, which: np.ndarray, cells: np.ndarray, out: np.ndarray) -> None:
         """out[w, a, b] = M_which[w][cells[w, a], cells[w, b]]: each world's matrix on its
         cells (``flat`` the matrices' rows, (K·N, N))."""
@@ -139,14 +162,14 @@ if njit is not None:
                 for b in range(m):
                     out[w, a, b] = row[cells[w, b]]
 
-    @njit(cache=True, nogil=True)
+    @_kernel()
     def flush(a: np.ndarray, tiny: float) -> None:
         """Entries of magnitude below ``tiny`` to 0, in place (``flush_tiny``), a flat view."""
         for i in range(a.size):
             if abs(a[i]) < tiny:
                 a[i] = 0.0
 
-    @njit(cache=True, nogil=True)
+    @_kernel()
     def plan_finish(
         new: np.ndarray,
         vt: np.ndarray,
@@ -176,7 +199,7 @@ if njit is not None:
 
     # the lookahead's sums may be reordered (SIMD): its values agree with the numpy path's to
     # rounding, which the rollout's tie tolerances absorb (tests/test_gp.py compares them)
-    @njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})
+    @_kernel(fastmath={"reassoc", "contract"})
     def greedy(
         here: np.ndarray,
         targets: np.ndarray,

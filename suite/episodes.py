@@ -13,14 +13,12 @@ import time
 from collections.abc import Iterator, Sequence
 from typing import Any
 
-import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
 from suite.env import EnvConfig, InfoSamplingEnv
 from suite.env.batch import VectorisedWorlds, can_vectorise
 from suite.env.config import require_int
-from suite.env.rules import move_targets
 from suite.methods import METHODS, Method, make
 from suite.schema import config_columns
 from suite.seeding import episode_seeds, method_rng
@@ -172,40 +170,13 @@ def _play_batch(
     worlds = VectorisedWorlds(config, len(seeds))
     worlds.reset(seeds)
     rngs = [method_rng(s) for s in seeds]
-    tie_tol = make("sspg", config).tie_tol  # type: ignore[attr-defined]  # SSPG's default
-
-    def sspg(i: int, gains: np.ndarray, on: np.ndarray) -> np.ndarray:
-        # SharedStatePredictiveGreedy.act's draws, world by world
-        best = np.where(on, gains, -np.inf).max(axis=1)
-        out = np.empty(len(seeds), dtype=np.intp)
-        tied = on & (gains >= best[:, None] - tie_tol)
-        for w, rng in enumerate(rngs):  # rng.integers(0, k) draws as rng.choice of k items
-            ties = np.flatnonzero(tied[w])
-            action = int(ties[0] if len(ties) == 1 else ties[rng.integers(0, len(ties))])
-            if eps[w] and rng.random() < eps[w]:
-                allowed = np.flatnonzero(on[w])
-                action = int(allowed[rng.integers(0, len(allowed))])
-            out[w] = action
-        return out
-
-    chosen: list[np.ndarray] = []
-
-    def record(i: int, gains: np.ndarray, on: np.ndarray) -> np.ndarray:
-        chosen.append(sspg(i, gains, on))
-        return chosen[-1]
-
+    policy = make(method, config)
     done = False
-    while not done:
-        if method == "sspg":  # robot by robot, each after the earlier robots' chosen moves
-            chosen.clear()
-            worlds._team_gains(record)
-            actions = np.stack(chosen, axis=1)
-        else:  # RandomWaypoint.act's draws: robot by robot, a uniform on-grid move
-            _, ok = move_targets(config, worlds.positions)  # (E, n, 8)
-            counts = ok.sum(axis=2)
-            # one rng.integers(0, counts) per world draws as the robots' rng.choice in order
-            picks = np.stack([rng.integers(0, counts[w]) for w, rng in enumerate(rngs)])
-            actions = np.argmax(np.cumsum(ok, axis=2) > picks[..., None], axis=2)
+    while not done:  # the method's act_worlds: its act's draws, world by world
+        if method == "sspg":  # each episode explores with its own ε
+            actions = policy.act_worlds(worlds, rngs, epsilons=eps)  # type: ignore[call-arg]
+        else:
+            actions = policy.act_worlds(worlds, rngs)
         _, _, done = worlds.step(actions)
     team = worlds.returns().sum(axis=1)
     return [(float(team[w]), worlds.objective(w)) for w in range(len(seeds))]

@@ -246,6 +246,18 @@ def test_condition_number_is_the_dense_covariances_on_many_random_priors():
 
 
 # ------------------------------------------------------------ compiled kernels against numpy
+def _random_batch(rng, smallest_side, most_worlds):
+    """A random prior (sides smallest_side-8, lengthscale 0.4-2, nugget 1e-7-1e-3), a robot
+    count (1-4, at most the cells) and a world count (1 to most_worlds - 1)."""
+    height, width = (int(x) for x in rng.integers(smallest_side, 9, size=2))
+    n_robots = int(rng.integers(1, min(5, height * width) + 1))
+    count = int(rng.integers(1, most_worlds))
+    prior = GridPrior(
+        height, width, float(rng.uniform(0.4, 2.0)), 1.0, float(10 ** -rng.uniform(3, 7))
+    )
+    return prior, n_robots, count
+
+
 @pytest.mark.skipif(not compiled.ENABLED, reason="numba is not installed or SUITE_COMPILED=0")
 @pytest.mark.parametrize("seed", range(12))
 def test_compiled_push_gives_the_numpy_paths_bits(seed, monkeypatch):
@@ -255,12 +267,8 @@ def test_compiled_push_gives_the_numpy_paths_bits(seed, monkeypatch):
     from suite.gp.batched import BatchedInformationState
 
     rng = np.random.default_rng(500 + seed)
-    height, width = (int(x) for x in rng.integers(2, 9, size=2))
-    n_cells = height * width
-    n_robots, worlds = int(rng.integers(1, min(5, n_cells) + 1)), int(rng.integers(1, 6))
-    prior = GridPrior(
-        height, width, float(rng.uniform(0.4, 2.0)), 1.0, float(10 ** -rng.uniform(3, 7))
-    )
+    prior, n_robots, worlds = _random_batch(rng, 2, 6)
+    n_cells = prior.n_cells
     reward = ("mi_gain", "eq4")[seed % 2]
     steps = int(rng.integers(1, 6))
     starts = np.stack([rng.choice(n_cells, n_robots, replace=False) for _ in range(worlds)])
@@ -289,12 +297,8 @@ def test_compiled_greedy_step_agrees_with_the_numpy_lookahead(seed, monkeypatch)
     from suite.gp.batched import BatchedInformationState, BatchedPlan, PlanStart
 
     rng = np.random.default_rng(900 + seed)
-    height, width = (int(x) for x in rng.integers(3, 9, size=2))
-    n_cells = height * width
-    n_robots, starts_n = int(rng.integers(1, min(5, n_cells) + 1)), int(rng.integers(1, 4))
-    prior = GridPrior(
-        height, width, float(rng.uniform(0.4, 2.0)), 1.0, float(10 ** -rng.uniform(3, 7))
-    )
+    prior, n_robots, starts_n = _random_batch(rng, 3, 4)
+    n_cells, height, width = prior.n_cells, prior.height, prior.width
     reward = ("mi_gain", "eq4")[seed % 2]
     steps = int(rng.integers(1, 5))
     base = BatchedInformationState(prior, reward, starts_n, n_robots * (steps + 2))

@@ -156,9 +156,10 @@ def test_rollout_never_earns_less_than_deterministic_sspg_on_the_same_episode():
 def test_rollout_completion_is_deterministic_sspg():
     """The planner's batched completion from an episode's start is the env's deterministic SSPG:
     the same paths and, to rounding, the same rewards."""
+    from suite.env.rules import move_table
     from suite.evaluate import run_episode
     from suite.gp.batched import BatchedPlan, PlanStart
-    from suite.methods.rollout import greedy_step, neighbours
+    from suite.methods.rollout import greedy_step
 
     for case, cfg in _small_worlds(30, seed=1):
         env = InfoSamplingEnv(cfg)
@@ -169,7 +170,7 @@ def test_rollout_completion_is_deterministic_sspg():
         plan = BatchedPlan(PlanStart(base), 2, cfg.n_robots * cfg.budget_moves)
         here = env.positions[:, 0] * cfg.width + env.positions[:, 1]
         cells = np.repeat(here[None], 2, axis=0)
-        table = neighbours(cfg)
+        table = move_table(cfg.height, cfg.width)
         paths = [[tuple(p)] for p in env.positions]
         total = np.zeros(2)
         for _ in range(cfg.budget_moves):

@@ -101,7 +101,6 @@ class BatchedConditioner:
         w = self.n_matrices * n_worlds
         self._which = np.repeat(np.arange(self.n_matrices), n_worlds)  # matrix of each world
         self._flat = matrices.reshape(-1, self.n_cells)  # (K·N, N): the matrices' rows
-        self._scratch: dict[str, np.ndarray] = {}  # flush_tiny's buffers
         self._v = np.zeros((w, capacity, self.n_cells))
         self._columns = np.arange(max(capacity, self.n_cells))
         self.reset()
@@ -170,7 +169,7 @@ class BatchedConditioner:
             g -= matmul(vb, self._v[:, :k, :])  # (W, n, N)
         block = g[rows, self._columns[None, :n, None], cells[:, None, :]]  # (W, n, n)
         chol, values = factor_block(block, fresh, "a batched step", self._describe)
-        new = flush_tiny(matmul(np.linalg.inv(chol), g), self._scratch)  # (W, n, N) = L⁻¹ G
+        new = flush_tiny(matmul(np.linalg.inv(chol), g))  # (W, n, N) = L⁻¹ G
         # rows of conditioned cells stay [L, 0]
         new.reshape(self.n_matrices, e, n, -1)[...] *= ~self.conditioned[None, :, None, :]
         # the block's own rows are exactly the factor used for this step's values
@@ -195,7 +194,6 @@ class BatchedConditioner:
         new._v = np.zeros((len(stacked),) + self._v.shape[1:])
         for j, w in enumerate(stacked.tolist()):  # one copy each, no temporary; rows ≥ k unread
             new._v[j, : self.k] = self._v[w, : self.k]
-        new._scratch = {}
         new.diag = self.diag[stacked]
         new.conditioned = self.conditioned[worlds]
         return new
@@ -387,7 +385,6 @@ class PlanConditioner:
         self.k = 0
         self.diag = diags.reshape(k * starts, -1)[self._which]  # (K·E, N)
         self._flat = self.matrices.reshape(-1, self.n_cells)  # (K·S·N, N): the matrices' rows
-        self._scratch: dict[str, np.ndarray] = {} if workspace is None else workspace
         self.begin_timestep(0)
 
     def _stack(self, a: np.ndarray) -> np.ndarray:
@@ -414,7 +411,7 @@ class PlanConditioner:
         idx = np.arange(n)
         block = g[rows[:, :, None], idx[None, :, None], cells[:, None, :]]  # (W, n, n)
         chol, values = factor_block(block, fresh, "a lookahead", self._describe)
-        new = flush_tiny(matmul(np.linalg.inv(chol), g), self._scratch)  # (W, n, N)
+        new = flush_tiny(matmul(np.linalg.inv(chol), g))  # (W, n, N)
         if compiled.ENABLED:  # the passes below in one sweep
             compiled.plan_finish(new, self._vt, self._v, k, self.diag, cells, fresh)
         else:

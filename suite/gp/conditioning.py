@@ -34,24 +34,13 @@ from suite.gp import compiled
 TINY = 1e-100
 
 
-def flush_tiny(a: np.ndarray, workspace: dict[str, np.ndarray] | None = None) -> np.ndarray:
-    """Set entries of magnitude below ``TINY`` to 0, in place; returns ``a``. With a
-    ``workspace`` (a dict the caller keeps) the magnitudes and the mask go into buffers kept
-    there, so a hot loop allocates nothing."""
+def flush_tiny(a: np.ndarray) -> np.ndarray:
+    """Set entries of magnitude below ``TINY`` to 0, in place; returns ``a`` (one compiled sweep
+    where ``suite.gp.compiled`` is enabled and ``a`` is contiguous)."""
     if compiled.ENABLED and a.flags.c_contiguous:
-        compiled.flush(a.reshape(-1), TINY)  # one sweep, no temporaries
+        compiled.flush(a.reshape(-1), TINY)
         return a
-    if workspace is None:
-        a[np.abs(a) < TINY] = 0.0
-        return a
-    size = a.size
-    mags, mask = workspace.get("flush_abs"), workspace.get("flush_mask")
-    if mags is None or mags.size < size or mask is None:
-        mags = workspace["flush_abs"] = np.empty(size)
-        mask = workspace["flush_mask"] = np.empty(size, dtype=bool)
-    m, tiny = mags[:size].reshape(a.shape), mask[:size].reshape(a.shape)
-    np.less(np.abs(a, out=m), TINY, out=tiny)
-    np.copyto(a, 0.0, where=tiny)
+    a[np.abs(a) < TINY] = 0.0
     return a
 
 

@@ -59,12 +59,6 @@ from suite.methods.base import Method, register
 from suite.methods.symmetry import N_SYMMETRIES, SymmetricDecoding
 
 
-def neighbours(config: EnvConfig) -> tuple[np.ndarray, np.ndarray]:
-    """The cell each of the 8 moves reaches from every cell, (N, 8) flat indices (0 where the move
-    leaves the grid), and the on-grid mask (``suite.env.rules.move_table``)."""
-    return move_table(config.height, config.width)
-
-
 def greedy_step(
     plan: BatchedPlan,
     cells: np.ndarray,
@@ -75,7 +69,7 @@ def greedy_step(
     """Deterministic SSPG's move for ``robot`` in each of E planned worlds: the on-grid move of
     largest gain, the lowest action index among gains within ``tie_tol`` of it. Moves the robot
     in ``cells`` (E, n) (flat cells) and places it on ``plan``; returns each world's reward.
-    ``table`` is ``neighbours(config)``."""
+    ``table`` is ``suite.env.rules.move_table`` of the grid."""
     chosen, rewards = plan.greedy(cells[:, robot], tie_tol, table)
     cells[:, robot] = chosen
     return rewards
@@ -184,7 +178,7 @@ class Rollout(Method):
         worlds of ``state`` at timestep ``t``, every world's candidates and completions stepped
         together (E = the candidates of all S worlds per call)."""
         cfg = config
-        table = neighbours(cfg)
+        table = move_table(cfg.height, cfg.width)
         s, n = here.shape
         last = cfg.budget_moves
         end = last if self.horizon is None else min(last, t + self.horizon)

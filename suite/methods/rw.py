@@ -35,8 +35,7 @@ class RandomWaypoint(Method):
 
     def act_worlds(self, worlds: Any, rngs: Sequence[np.random.Generator]) -> np.ndarray:
         _, ok = move_targets(worlds.config, worlds.positions)  # (E, n, 8)
-        out = np.empty(ok.shape[:2], dtype=np.intp)
-        for w, rng in enumerate(rngs):  # act's draws, robot by robot, world by world
-            for i in range(ok.shape[1]):
-                out[w, i] = int(rng.choice(np.flatnonzero(ok[w, i])))
-        return out
+        counts = ok.sum(axis=2)
+        # one rng.integers(0, counts) per world draws as act's rng.choice, robot by robot
+        picks = np.stack([rng.integers(0, counts[w]) for w, rng in enumerate(rngs)])
+        return np.argmax(np.cumsum(ok, axis=2) > picks[..., None], axis=2)

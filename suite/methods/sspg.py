@@ -80,7 +80,15 @@ class SharedStatePredictiveGreedy(Method):
     def episodes_together(self, config: EnvConfig) -> int:
         return WORLDS_TOGETHER
 
-    def act_worlds(self, worlds: Any, rngs: Sequence[np.random.Generator]) -> np.ndarray:
+    def act_worlds(
+        self,
+        worlds: Any,
+        rngs: Sequence[np.random.Generator],
+        epsilons: Sequence[float] | None = None,
+    ) -> np.ndarray:
+        """``Method.act_worlds``; ``epsilons`` (one per world) replaces ``epsilon`` world by
+        world (the protocol's best-of-N explores each episode with its own ε)."""
+        eps = [self.epsilon] * len(rngs) if epsilons is None else list(epsilons)
         moves: list[np.ndarray] = []
 
         def choose(i: int, gains: np.ndarray, on_grid: np.ndarray) -> np.ndarray:
@@ -92,7 +100,7 @@ class SharedStatePredictiveGreedy(Method):
                 ties = np.flatnonzero(tied[w])
                 first = len(ties) == 1 or self.tie_break == "first"
                 action = int(ties[0] if first else rng.choice(ties))
-                if self.epsilon and rng.random() < self.epsilon:
+                if eps[w] and rng.random() < eps[w]:
                     action = int(rng.choice(np.flatnonzero(on_grid[w])))
                 out[w] = action
             moves.append(out)

@@ -445,6 +445,37 @@ def test_versus_sspg_divides_each_episode_by_sspgs_on_the_same_episode():
     assert shuffled["detail"]["worst_episode_ratio"] < 1.0
 
 
+def test_a_planner_aiming_past_the_search_is_judged_against_it_both_ways():
+    """``learned_rollout`` declares ``targets_search``: it is also divided by the search's
+    episode, and the claim follows which of the two earns more; a method without the
+    declaration gets no such claim."""
+    methods = (*BEYOND_METHODS, ("search", "paper"), ("learned_rollout", "chosen_gains"))
+
+    def objective(planner, search):
+        return lambda method, mode, scenario, n: {
+            "sspg": 100.0,
+            "rollout": 110.0,
+            "ppo_residual": 101.0,
+            "search": search,
+            "learned_rollout": planner,
+        }[method]
+
+    name = "Rollout on the learned base (with patches and gains after the team's chosen moves)"
+    claim = f"{name} beats Search (best known) episode by episode"
+    ahead = check_claim("versus_sspg", _team_rows(objective(120.0, 112.0), methods=methods))
+    _check_records(ahead)
+    assert set(_verdicts(ahead, claim + " (")) == {"confirmed"}
+    assert _verdicts(ahead, claim + " in every setting") == ["confirmed"]
+    r = next(r for r in ahead if r["claim"].startswith(f"[beyond the paper] {claim} ("))
+    assert r["value"] == pytest.approx(120.0 / 112.0, abs=0.02)
+    behind = check_claim("versus_sspg", _team_rows(objective(105.0, 112.0), methods=methods))
+    assert set(_verdicts(behind, claim + " (")) == {"refuted"}
+    assert _verdicts(behind, claim + " in every setting") == ["refuted"]
+    assert not [r for r in ahead if "PPO-residual" in r["claim"] and "beats Search" in r["claim"]]
+    without = check_claim("versus_sspg", _team_rows(objective(120.0, 112.0), methods=methods[:-1]))
+    assert not [r for r in without if "beats Search" in r["claim"]]
+
+
 # ---------------------------------------------------------------------------------- Fig. 6
 def _distribution_rows(mf_spread, sspg_spread, seeds=5, episodes=6, n=7):
     rows = []

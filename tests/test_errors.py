@@ -52,7 +52,7 @@ BAD_CONFIGS = {
     ),
     "obs_mode_unknown": (
         dict(obs_mode="image"),
-        r"obs_mode must be one of \('paper', 'local', 'global', 'gains', 'team_gains'\)",
+        r"obs_mode must be one of \('paper', 'local', 'global', 'gains', 'team_gains', 'chosen_gains'\)",
     ),
     "patch_radius_negative": (dict(patch_radius=-1), r"patch_radius must be an integer ≥ 0"),
     "start_seed_negative": (dict(start_seed=-2), r"start_seed must be an integer ≥ 0"),

@@ -186,3 +186,18 @@ register_input(
         gains="team",
     )
 )
+register_input(
+    ObsMode(
+        "chosen_gains",
+        label="with patches and gains after the team's chosen moves",
+        holds="+ patches and the 8 moves' gains after the moves chosen for the robots before",
+        note=(
+            "also saw the patches and each of its 8 moves' gain after the moves its own policy "
+            "chose for the robots before it in the timestep (the team decoded robot by robot, "
+            "suite.methods.sequential): it sees what its sequential scores depend on."
+        ),
+        look=InputLook(1, (0, (1.0, 1.0)), "top"),
+        patches=True,
+        gains="team",
+    )
+)

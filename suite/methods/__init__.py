@@ -18,6 +18,7 @@ from suite.methods import (  # noqa: F401, I001
     qrdqn,
     recurrent_ppo,
     rw,
+    sequential,
     sspg,
 )
 from suite.methods.base import METHODS, Budget, Learner, Method, learner, make, register

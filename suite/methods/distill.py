@@ -320,6 +320,20 @@ class DistilledRollout(PPOResidual):
                 raise ValueError(f"{key} must be true or false, got {params[key]!r}")
         return params
 
+    @staticmethod
+    def _scored(
+        venv: MeanFieldVecEnv, policy: Any, horizon: int | None, trunk: str
+    ) -> dict[str, np.ndarray]:
+        """One scored batch of episodes (``policy_scores``; a hook for a learner that decodes
+        its team otherwise)."""
+        return policy_scores(venv, policy, horizon, trunk)
+
+    @staticmethod
+    def _played(venv: MeanFieldVecEnv, policy: Any) -> np.ndarray:
+        """The team returns of one episode of every world by the policy (``_play``; a hook as
+        ``_scored``)."""
+        return _play(venv, policy)
+
     @classmethod
     def _fit(
         cls,
@@ -375,7 +389,7 @@ class DistilledRollout(PPOResidual):
             returns = []
             for _ in range(batches):
                 callback.on_rollout_start()
-                got = policy_scores(venv, policy, own["horizon"], own["trunk"])
+                got = cls._scored(venv, policy, own["horizon"], own["trunk"])
                 prior = log_probabilities(policy, got["obs"]) if own["anchor"] else None
                 data["obs"].append(got["obs"])
                 data["base"].append(got["policy_moves"])
@@ -389,7 +403,7 @@ class DistilledRollout(PPOResidual):
                 if stop:  # as SB3: a callback that stops training stops it before any update
                     break
             scored_by_round.append(float(np.concatenate(returns).mean()))
-            policy_by_round.append(float(_play(venv, policy).mean()))
+            policy_by_round.append(float(cls._played(venv, policy).mean()))
             t1 = time.perf_counter()
             if stop:
                 scoring += t1 - t0
@@ -415,7 +429,7 @@ class DistilledRollout(PPOResidual):
             model.logger.record("distillation/fit_agreement", fits[-1]["fit_agreement"])
             model.logger.dump(step=model.num_timesteps)
         if not stop:
-            policy_by_round.append(float(_play(venv, policy).mean()))  # the last fit's own
+            policy_by_round.append(float(cls._played(venv, policy).mean()))  # the last fit's own
         callback.on_training_end()
         extra = {
             "distillation": {

@@ -198,6 +198,69 @@ def claims(rows: pd.DataFrame) -> list[dict[str, Any]]:
                     input=mode,
                 )
             )
+    return out + search_claims(rows)
+
+
+#: the offline search whose plans a planner that ``targets_search`` is judged against
+SEARCH = "search"
+
+
+def search_claims(rows: pd.DataFrame) -> list[dict[str, Any]]:
+    """For a method that declares ``targets_search`` (a planner that aims past the search's
+    plans, ``learned_rollout``): "METHOD beats the search episode by episode", per setting and in
+    every setting, on the mean over seeds of each seed's mean per-episode ratio method / search
+    (both decoded once) with its Hall interval."""
+    from suite.methods import METHODS
+
+    aiming = [
+        m for m in dict.fromkeys(rows["method"]) if getattr(METHODS.get(m), "targets_search", False)
+    ]
+    if not aiming or SEARCH not in set(rows["method"]):
+        return []
+    rows = rows.assign(scenario=scenarios(rows), label=labels(rows))
+    if "decoding" in rows:
+        rows = rows[rows["decoding"].fillna("single") == "single"]
+    teams = rows.groupby(["method", "label", *EPISODE])["objective"].first().reset_index()
+    search = teams[teams["method"] == SEARCH].set_index(EPISODE)["objective"].rename("search")
+    them = label_of(SEARCH)
+    out: list[dict[str, Any]] = []
+    for method in aiming:
+        mine = teams[teams["method"] == method].join(search, on=EPISODE).dropna(subset=["search"])
+        mine["ratio"] = mine["objective"] / mine["search"]
+        for label, group in mine.groupby("label", sort=False):
+            settings = []
+            for (scenario, n), setting in group.groupby(["scenario", "n_robots"]):
+                per_seed = setting.groupby("seed")["ratio"].mean().to_numpy()
+                point, low, high = mean_ci(per_seed)
+                settings.append(
+                    record(
+                        f"{BEYOND_PREFIX}{label} beats {them} episode by episode "
+                        f"({scenario}, {int(n)} robots)",
+                        f"mean over seeds of each seed's mean per-episode ratio {label} / {them} "
+                        "(the same episodes, both decoded once)",
+                        point,
+                        1.0,
+                        verdict_of(low, high, 1.0),
+                        scenario=scenario,
+                        n_robots=int(n),
+                        seeds=len(per_seed),
+                        episodes=len(setting),
+                        ci_low=low,
+                        ci_high=high,
+                        interval=CI_LABEL,
+                        worst_episode_ratio=float(setting["ratio"].min()),
+                        method=float(setting["objective"].mean()),
+                        baseline=float(setting["search"].mean()),
+                    )
+                )
+            out += settings
+            out.append(
+                everywhere(
+                    f"{BEYOND_PREFIX}{label} beats {them} episode by episode in every setting",
+                    "settings (scenario × robots) where the ratio's interval lies above 1",
+                    [s["verdict"] for s in settings],
+                )
+            )
     return out
 
 

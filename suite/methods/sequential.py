@@ -292,7 +292,7 @@ def sequential_scores(
     same outputs, ``obs`` being each robot's input after the chosen moves of the robots before
     it and ``policy_moves`` the policy's move on it."""
     e, n = venv.n_worlds, venv.n_robots
-    worlds = decoded_worlds(venv.batch)
+    worlds = decoded_worlds(venv.batch)  # type: ignore[arg-type]  # the learner's VecEnv is vectorised
     inputs = np.asarray(venv.reset()).reshape(e, n, -1)
     out: dict[str, list[np.ndarray]] = {"obs": [], "scores": [], "policy": [], "rollout": []}
     simulated = 0
@@ -324,7 +324,7 @@ def sequential_play(venv: MeanFieldVecEnv, policy: Any) -> np.ndarray:
     """One episode of every world of ``venv`` (reset here) by the policy decoded sequentially;
     the team returns."""
     e, n = venv.n_worlds, venv.n_robots
-    worlds = decoded_worlds(venv.batch)
+    worlds = decoded_worlds(venv.batch)  # type: ignore[arg-type]
     inputs = np.asarray(venv.reset()).reshape(e, n, -1)
     while True:
         moves, _ = decode(worlds, inputs, policy)

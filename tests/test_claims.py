@@ -461,7 +461,7 @@ def test_a_planner_aiming_past_the_search_is_judged_against_it_both_ways():
         }[method]
 
     name = "Rollout on the learned base (with patches and gains after the team's chosen moves)"
-    claim = f"{name} beats Search (best known) episode by episode"
+    claim = f"{name} beats Search (8 symmetric rollouts) episode by episode"
     ahead = check_claim("versus_sspg", _team_rows(objective(120.0, 112.0), methods=methods))
     _check_records(ahead)
     assert set(_verdicts(ahead, claim + " (")) == {"confirmed"}

@@ -263,7 +263,8 @@ class Rollout(Method):
 
 @register
 class BestKnownSearch(Method):
-    """The offline search that gives each episode its best known plan: the rollout planner
+    """The offline search, a strong reference for each episode's best known plan (which is the
+    best any method of a study reached on it, ``suite.study.checks.versus_sspg``): the rollout planner
     decoded from every image of the start cells (``suite.methods.symmetry``: the 8 symmetries of
     the square, the 4 of a rectangle), the best plan kept; with ``robot_orders=2`` each image
     also with the robots' order reversed. That is 8 rollouts an episode on a square grid (16 with
@@ -276,14 +277,14 @@ class BestKnownSearch(Method):
     """
 
     name = "search"
-    display = "Search (best known)"
+    display = "Search (8 symmetric rollouts)"
     style = Style("#555555", "8", ":")  # dark grey, dotted: a reference line, not a competitor
     beyond_paper = True
     plans_ahead = True
     costed_like = ("rollout", 1 / N_SYMMETRIES)
     summary = (
-        "offline search for the best known plan: the rollout planner from each of the 8 symmetric "
-        "images of the start (optionally each robot order too), the best plan kept"
+        "offline search: the rollout planner from each of the 8 symmetric images of the start "
+        "(optionally each robot order too), the best plan kept"
     )
 
     def __init__(

@@ -34,8 +34,11 @@ Two methods decode this way:
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import itertools
-from collections.abc import Sequence
+import sys
+from collections.abc import Iterator, Sequence
 from typing import Any, ClassVar
 
 import numpy as np
@@ -56,6 +59,7 @@ from suite.methods.symmetry import (
     map_cell,
     move_permutation,
 )
+from suite.threads import _M_MMAP_THRESHOLD, KEEP_BYTES
 from suite.vecenv import MeanFieldVecEnv
 
 #: the learner input that sequential decoding fills (``suite.env.inputs``)
@@ -226,6 +230,30 @@ def decode_env(
     return moves, seen
 
 
+#: copies of the worlds at least this large are mapped fresh and returned when freed (below)
+MAPPED_BYTES = 16 << 20
+
+
+@contextlib.contextmanager
+def mapped_copies() -> Iterator[None]:
+    """While the block runs, glibc maps every allocation of at least ``MAPPED_BYTES`` fresh and
+    returns it when freed, then keeps freed memory again (``suite.threads.keep_freed_memory``).
+    A rollout step copies the worlds once per robot, each copy holding the rows visited so far,
+    so each is larger than the last: kept on the heap, the freed copies cannot hold the next one,
+    and a 3-robot training grew past 12 GiB in 4 minutes. Changes no value."""
+    try:
+        mallopt = ctypes.CDLL("libc.so.6").mallopt if sys.platform.startswith("linux") else None
+    except (OSError, AttributeError):
+        mallopt = None
+    if mallopt is not None:
+        mallopt(_M_MMAP_THRESHOLD, MAPPED_BYTES)
+    try:
+        yield
+    finally:
+        if mallopt is not None:
+            mallopt(_M_MMAP_THRESHOLD, KEEP_BYTES)
+
+
 def rollout_step(
     worlds: Any,
     inputs: np.ndarray,
@@ -255,25 +283,27 @@ def rollout_step(
     seen = np.empty(inputs.shape, np.float32)
     scores = np.empty((e, n, N_MOVES))
     simulated = 0
-    for i in range(n):
-        sim = decoded_worlds(worlds.take(copies))
-        forced = np.full((e * N_MOVES, n), -1, np.int64)
-        forced[:, :i] = np.repeat(chosen[:, :i], N_MOVES, axis=0)
-        forced[:, i] = np.tile(np.arange(N_MOVES), e)
-        moves, decided = decode(sim, inputs[copies], policy, forced)
-        seen[:, i] = decided[::N_MOVES, i]  # robot i's input: the same in its 8 copies
-        base[:, i] = most_likely(policy, seen[:, i])
-        for step in itertools.count():
-            world_obs, _, done = sim.step(moves)
-            simulated += sim.n_worlds * n
-            if done or (horizon is not None and step + 1 == horizon):
-                break
-            moves, _ = decode(sim, learner_inputs(sim, world_obs, moves, meanfield), policy)
-        score = sim.returns().sum(axis=1).reshape(e, N_MOVES)
-        scores[:, i] = np.where(ok[:, i], score, -np.inf)
-        best = scores[:, i].argmax(axis=1)
-        kept = scores[rows, i, base[:, i]]
-        chosen[:, i] = np.where(scores[rows, i, best] > kept + improve_tol, best, base[:, i])
+    with mapped_copies():
+        for i in range(n):
+            sim = decoded_worlds(worlds.take(copies))
+            forced = np.full((e * N_MOVES, n), -1, np.int64)
+            forced[:, :i] = np.repeat(chosen[:, :i], N_MOVES, axis=0)
+            forced[:, i] = np.tile(np.arange(N_MOVES), e)
+            moves, decided = decode(sim, inputs[copies], policy, forced)
+            seen[:, i] = decided[::N_MOVES, i]  # robot i's input: the same in its 8 copies
+            base[:, i] = most_likely(policy, seen[:, i])
+            for step in itertools.count():
+                world_obs, _, done = sim.step(moves)
+                simulated += sim.n_worlds * n
+                if done or (horizon is not None and step + 1 == horizon):
+                    break
+                moves, _ = decode(sim, learner_inputs(sim, world_obs, moves, meanfield), policy)
+            score = sim.returns().sum(axis=1).reshape(e, N_MOVES)
+            scores[:, i] = np.where(ok[:, i], score, -np.inf)
+            best = scores[:, i].argmax(axis=1)
+            kept = scores[rows, i, base[:, i]]
+            chosen[:, i] = np.where(scores[rows, i, best] > kept + improve_tol, best, base[:, i])
+            del sim  # freed (and unmapped) before the next robot's copies
     return {
         "inputs": seen,
         "scores": scores,

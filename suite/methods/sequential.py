@@ -254,6 +254,14 @@ def mapped_copies() -> Iterator[None]:
             mallopt(_M_MMAP_THRESHOLD, KEEP_BYTES)
 
 
+def free(worlds: Any) -> None:
+    """Free a batch of world copies now: a ``VectorisedWorlds`` and its ``WorldView``s refer
+    to each other, so without this only the cyclic garbage collector frees the copies, and
+    a rollout step's copies (one set per robot, over 100 MiB each on the paper's world) pile up
+    between its runs."""
+    worlds._views = []
+
+
 def rollout_step(
     worlds: Any,
     inputs: np.ndarray,
@@ -303,7 +311,7 @@ def rollout_step(
             best = scores[:, i].argmax(axis=1)
             kept = scores[rows, i, base[:, i]]
             chosen[:, i] = np.where(scores[rows, i, best] > kept + improve_tol, best, base[:, i])
-            del sim  # freed (and unmapped) before the next robot's copies
+            free(sim)
     return {
         "inputs": seen,
         "scores": scores,

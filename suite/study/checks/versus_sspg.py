@@ -272,8 +272,12 @@ def figures(rows: pd.DataFrame) -> Drawn:
     table = setting_table(ratios)
     scenario_names = list(dict.fromkeys(table["scenario"]))
     order = list(dict.fromkeys(table["label"]))
+    rows_of_legend = -(-(len(order) + 1) // 2)  # the legend below the panels, two columns
     fig, axes = plt.subplots(
-        1, len(scenario_names), figsize=(6.2 * len(scenario_names) + 2.6, 4.8), squeeze=False
+        1,
+        len(scenario_names),
+        figsize=(max(6.2 * len(scenario_names), 14.5), 5.2 + 0.24 * rows_of_legend),
+        squeeze=False,
     )
     counts = sorted(int(n) for n in table["n_robots"].unique())
     step = 0.3 * min(np.diff(counts)) / max(len(order), 1) if len(counts) > 1 else 0.15
@@ -302,13 +306,14 @@ def figures(rows: pd.DataFrame) -> Drawn:
         ax.set_xlabel("robots")
         ax.set_ylabel(f"team objective / {BASELINE}'s, same episode")
         ax.set_title(scenario, fontsize=10)
-    axes[0, -1].legend(fontsize=8, loc="center left", bbox_to_anchor=(1.02, 0.5))
+    handles, names = axes[0, -1].get_legend_handles_labels()
+    fig.legend(handles, names, fontsize=8, loc="lower center", ncol=2, frameon=False)
     fig.suptitle(
         f"Episode by episode against {BASELINE} (beyond the paper)\npoints: episodes; markers: "
         f"the mean over {int(table['seeds'].max())} seeds of each seed's mean; bars: {CI_LABEL}",
         fontsize=10,
     )
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.24 * rows_of_legend / fig.get_size_inches()[1], 1, 1))
     return [(fig, "versus_sspg")]
 
 

@@ -648,6 +648,7 @@ def test_all_runs_the_record_in_figure_order_and_leaves_side_studies_out(tmp_pat
         "distribution",
         "ablation",  # no paper figure: after those that have one, by name
         "beyond",
+        "optimality",
         "sensitivity",
         "transfer",
     ]

@@ -12,6 +12,7 @@ from suite.methods import ppo, ppo_imitation, ppo_residual  # noqa: F401, I001
 from suite.methods import (  # noqa: F401, I001
     distill,
     dqn,
+    exact,
     lawnmower,
     mf_lstm_dqn,
     pomo,

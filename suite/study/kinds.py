@@ -243,6 +243,28 @@ class Evaluate(Kind):
         return out
 
 
+@register_kind
+class Optimality(Evaluate):
+    """An ``evaluate`` study on worlds small enough for the exact optimum: the ``exact``
+    method's cells add each episode's proof (proven, its bound, nodes and seconds) to its rows,
+    and every other cell runs as an ``evaluate`` cell does."""
+
+    name = "optimality"
+    runner = "suite.study.runners.optimality"
+
+    def check(self, where: str, scale: Scale) -> None:
+        super().check(where, scale)
+        if "exact" not in scale.methods:
+            raise ValueError(
+                f'{where} methods must include "exact": an optimality study divides every '
+                "method by each episode's optimum"
+            )
+
+    def protocol(self, spec, scale, count, budget):
+        found = super().protocol(spec, scale, count, budget)
+        return f"each episode's optimum proven by branch and bound; {found}"
+
+
 class _PaperLearner(Kind):
     """One run of the paper's learner per cell."""
 

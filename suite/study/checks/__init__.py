@@ -19,6 +19,7 @@ from suite.study.checks import (  # noqa: F401  (each registers its check)
     convergence,
     distribution,
     objectives,
+    optimality,
     protocol,
     scaling,
     sensitivity,

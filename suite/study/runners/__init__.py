@@ -8,6 +8,7 @@ A runner reads a cell's settings by their names (``suite.study.spec.expand`` mak
 #: a cell's kind → the module whose ``run(cell)`` makes its rows
 RUNNERS = {
     "evaluate": "suite.study.runners.evaluate",
+    "optimality": "suite.study.runners.optimality",
     "convergence": "suite.study.runners.convergence",
     "scaling": "suite.study.runners.scaling",
     "protocol": "suite.study.runners.protocol",

@@ -352,7 +352,7 @@ def figures(rows: pd.DataFrame) -> Drawn:
         fontsize=10,
     )
     fig.tight_layout()
-    drawn: Drawn = [(fig, "optimality_ratio")]
+    drawn: Drawn = [(fig, "optimality")]
     bounds = bound_table(ratios)
     if len(bounds):
         fig2, ax2 = plt.subplots(figsize=(max(7.0, 1.4 * len(order) + 2.5), 4.6))
@@ -392,7 +392,7 @@ def figures(rows: pd.DataFrame) -> Drawn:
             fontsize=10,
         )
         fig2.tight_layout()
-        drawn.append((fig2, "bound_tightness"))
+        drawn.append((fig2, "optimality_bounds"))
     return drawn
 
 

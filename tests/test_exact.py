@@ -334,7 +334,10 @@ def _verdicts(rows: pd.DataFrame) -> dict[str, str]:
 def test_optimality_claims_both_ways():
     good = _verdicts(_rows({"sspg": [0.9, 0.92, 0.88], "rollout": [0.99, 0.98, 1.0]}))
     world = "5×5, 2 robots × 5 moves"
-    assert good["[beyond the paper] The optimum is proven on every episode"] == "confirmed"
+    assert (
+        good["[beyond the paper] The optimum is proven on every episode of every world"]
+        == "confirmed"
+    )
     assert good["[beyond the paper] No method's episode scores above the optimum"] == "confirmed"
     assert (
         good[f"[beyond the paper] SSPG reaches 1 − 1/e of the optimum on every episode ({world})"]
@@ -348,7 +351,9 @@ def test_optimality_claims_both_ways():
     bad = _verdicts(
         _rows({"sspg": [0.9, 0.5, 0.9], "rollout": [0.9, 0.91, 0.89], "rw": [1.01]}, proven=False)
     )
-    assert bad["[beyond the paper] The optimum is proven on every episode"] == "refuted"
+    assert (
+        bad["[beyond the paper] The optimum is proven on every episode of every world"] == "refuted"
+    )
     assert bad["[beyond the paper] No method's episode scores above the optimum"] == "refuted"
     assert (
         bad[f"[beyond the paper] SSPG reaches 1 − 1/e of the optimum on every episode ({world})"]

@@ -168,20 +168,32 @@ def claims(rows: pd.DataFrame) -> list[dict[str, Any]]:
         return []
     out: list[dict[str, Any]] = []
     exact = ratios[ratios["method"] == EXACT]
-    proven = exact["proven"].astype(bool)
+    order = world_order(ratios)
+    settings = []
+    for world in order:
+        mine = exact[exact["world"] == world]
+        proven = mine["proven"].astype(bool)
+        settings.append(
+            record(
+                f"{BEYOND_PREFIX}The optimum is proven on every episode ({world})",
+                "episodes whose branch and bound finished (its plan is then optimal to 1e-9 "
+                "nats), of the world's episodes",
+                int(proven.sum()),
+                len(mine),
+                "confirmed" if proven.all() else "refuted",
+                world=world,
+                unproven=[
+                    f"seed {int(s)}, episode {int(e)}"
+                    for s, e in mine.loc[~proven, ["seed", "episode"]].itertuples(index=False)
+                ],
+            )
+        )
+    out += settings
     out.append(
-        record(
-            f"{BEYOND_PREFIX}The optimum is proven on every episode",
-            "episodes whose branch and bound finished (its plan is then optimal to 1e-9 nats)",
-            int(proven.sum()),
-            len(exact),
-            "confirmed" if proven.all() else "refuted",
-            unproven=[
-                f"{w}, seed {int(s)}, episode {int(e)}"
-                for w, s, e in exact.loc[~proven, ["world", "seed", "episode"]].itertuples(
-                    index=False
-                )
-            ],
+        everywhere(
+            f"{BEYOND_PREFIX}The optimum is proven on every episode of every world",
+            "worlds where every episode's optimum is proven",
+            [s["verdict"] for s in settings],
         )
     )
     others = ratios[ratios["method"] != EXACT]
@@ -203,7 +215,6 @@ def claims(rows: pd.DataFrame) -> list[dict[str, Any]]:
             ][:20],
         )
     )
-    order = world_order(ratios)
     greedy = others[others["method"] == "sspg"]
     if not greedy.empty:
         settings = []

@@ -21,7 +21,7 @@ LAYERS: list[tuple[str, ...]] = [
         "suite.gp",
     ),
     ("suite.env", "suite.meanfield"),
-    ("suite.schema", "suite.bounds", "suite.exact", "suite.vecenv"),
+    ("suite.schema", "suite.bounds", "suite.strip_bound", "suite.exact", "suite.vecenv"),
     ("suite.methods",),
     (
         "suite.labels",

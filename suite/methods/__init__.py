@@ -10,6 +10,7 @@ below), or ship it in your own package under the ``mfis_suite.methods`` entry-po
 from suite.methods import rollout  # noqa: F401, I001
 from suite.methods import ppo, ppo_imitation, ppo_residual  # noqa: F401, I001
 from suite.methods import (  # noqa: F401, I001
+    certified,
     distill,
     dqn,
     exact,

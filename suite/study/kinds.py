@@ -182,6 +182,9 @@ class Evaluate(Kind):
         for method in scale.methods:
             if not _reads(method, config, scale, first, swept):
                 continue
+            if getattr(METHODS[method], "certifies", False):  # a bound: its own kind of cell
+                out.append(Certify.cell_of(base, method, scale))
+                continue
             learns = METHODS[method].learns
             cell = base | {"method": method, "episodes": scale.episodes}
             if method in scale.symmetric_decoding:  # a cell decoded once keeps its key
@@ -380,3 +383,40 @@ class Protocol(Kind):
         else:  # its N training episodes many at once (play_baseline), then the evaluation
             out.played.append((config, int(cell["train_episodes"]) * per_episode))
         return out
+
+
+@register_kind
+class Certify(Kind):
+    """A certified bound of each evaluation episode (a method that ``certifies``,
+    ``suite.methods.certified``), one cell per world and seed, shared by every method of the
+    study: an ``evaluate`` study that lists such a method gets these cells beside its others."""
+
+    name = "certify"
+    runner = "suite.study.runners.certify"
+    evaluates = True
+    keys = SWEEP | {"episodes", "methods"}
+
+    @staticmethod
+    def cell_of(base: dict[str, Any], method: str, scale: Scale) -> dict[str, Any]:
+        """The cell of ``method``'s bound on ``base``'s world and seed."""
+        return base | {"kind": "certify", "method": method, "episodes": scale.episodes}
+
+    def check(self, where: str, scale: Scale) -> None:
+        super().check(where, scale)
+        plain = [m for m in scale.methods if not getattr(METHODS[m], "certifies", False)]
+        if plain:
+            raise ValueError(
+                f"{where} methods of a certify study must each certify a bound "
+                f"(such as strip_bound), got {plain}"
+            )
+
+    def cells(self, spec, scale, base, config, first, swept):
+        return [self.cell_of(base, m, scale) for m in scale.methods] if first else []
+
+    def protocol(self, spec, scale, count, budget):
+        return "; ".join(
+            p for p in (_starts(spec), "a certified bound of each episode", count) if p
+        )
+
+    def steps(self, cell, config):
+        return Steps()  # the dry run does not price bounds yet

@@ -12,4 +12,5 @@ RUNNERS = {
     "convergence": "suite.study.runners.convergence",
     "scaling": "suite.study.runners.scaling",
     "protocol": "suite.study.runners.protocol",
+    "certify": "suite.study.runners.certify",
 }

@@ -41,6 +41,12 @@ many cells the robots can reach in it, as the block bound does) combines them, a
 bounds every plan. U is convex in μ (a maximum of affine functions), so a ternary search finds a
 good μ; every μ it tries is a bound, and the smallest is returned, over both orientations and every
 strip offset. A slack of 1e-8 nats per window covers rounding.
+
+**The walk bound** (``walk_bound``) is the exact solver's bound at its root (``suite.exact``):
+per robot, the best walk when a step u → v earns δ_v(V_0 ∪ u)⁺, or its slots filled with the
+largest gains in reach, and never more than the R largest gains. It ignores what robots share, so
+it is tight where robots work apart (short walks on a large grid) and loose where they crowd; the
+strip bound is the other way round. ``certified_bound`` is the smaller of the two.
 """
 
 from __future__ import annotations
@@ -52,6 +58,7 @@ import numpy as np
 
 from suite.bounds import _checked_starts, _schur, reachable_cells
 from suite.env import EnvConfig, prior_of
+from suite.exact import _remaining, _root, _slot_bound, _walk_table
 from suite.gp import ConditioningError
 
 #: strip height (rows of a strip): windows of 3 × 5 = 15 cells, 32,768 subsets each (on the
@@ -367,3 +374,46 @@ def strip_bound(
                     lo_mu = a
             best = min(best, min(seen.values()))
     return best
+
+
+def walk_bound(config: EnvConfig, starts: Sequence[tuple[int, int]] | None = None) -> float:
+    """The exact solver's root bound on F(V_T) − F(V_0) (the module's docstring), from the
+    compiled pieces its search calls."""
+    starts = _checked_starts(config, starts)
+    cells, sig, lamm, nb, rows, cols, start_idx, w0, lw0, s, lam = _root(config, starts)
+    n, moves = config.n_robots, config.budget_moves
+    m = len(cells)
+    visited = np.zeros(m, dtype=np.bool_)
+    visited[start_idx] = True
+    left = np.zeros(n, dtype=np.int64)
+    _remaining(0, n, moves, left)
+    reach = int(left.max())
+    dp = np.zeros((moves + 9, m))
+    if reach >= 2:
+        _walk_table(
+            0, sig, lamm, nb, s[None], lam[None], np.arange(m, dtype=np.int64)[None, :],
+            np.array([m]), visited, w0, lw0, len(w0), reach, np.zeros(m, dtype=np.int64), dp,
+        )  # fmt: skip
+    else:
+        dp[:] = 1e300  # no walk table: the slots and the top gains bound alone
+    product = s * lam
+    gains = np.where(~visited & (product > 1.0), 0.5 * np.log(np.maximum(product, 1e-300)), -1.0)
+    keep = np.flatnonzero(gains > 0)
+    order = keep[np.argsort(-gains[keep], kind="stable")].astype(np.int64)
+    walk = np.array([dp[left[j], start_idx[j]] for j in range(n)])
+    used = np.zeros(m, dtype=np.bool_)
+    return float(
+        _slot_bound(
+            gains[order], order, len(order), -1, rows, cols, start_idx.copy(), left, used, walk
+        )
+    )
+
+
+def certified_bound(
+    config: EnvConfig, starts: Sequence[tuple[int, int]] | None = None
+) -> dict[str, float]:
+    """The strip and walk bounds of one episode's start cells, and the smaller of them
+    (``certified_bound``)."""
+    strip = strip_bound(config, starts)
+    walk = walk_bound(config, starts)
+    return {"certified_bound": min(strip, walk), "strip_bound": strip, "walk_bound": walk}

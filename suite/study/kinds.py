@@ -407,7 +407,7 @@ class Certify(Kind):
         if plain:
             raise ValueError(
                 f"{where} methods of a certify study must each certify a bound "
-                f"(such as strip_bound), got {plain}"
+                f"(such as certified_bound), got {plain}"
             )
 
     def cells(self, spec, scale, base, config, first, swept):

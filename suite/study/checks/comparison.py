@@ -35,6 +35,14 @@ from suite.stats import (  # noqa: E402
     stratified_bootstrap_ci,
     verdict_of,
 )
+from suite.study.checks.certified import (  # noqa: E402
+    ROLLOUT_TARGET,
+    bound_table,
+    bound_tables,
+    over_best,
+    share_claims,
+    split,
+)
 from suite.study.checks.registry import Check, register_check  # noqa: E402
 from suite.study.claims import (  # noqa: E402
     learner_modes,
@@ -79,8 +87,11 @@ def at_budget(rows: pd.DataFrame) -> tuple[pd.DataFrame, dict[int, pd.DataFrame]
 
 
 def claims(rows: pd.DataFrame) -> list[dict[str, Any]]:
+    rows, certified = split(rows)
     rows, earlier = at_budget(rows)
     out = _claims(rows)
+    # beyond the paper: how near the rollout comes to the best certified bound
+    out += share_claims(over_best(rows, certified), "rollout", ROLLOUT_TARGET)
     for point, stage in earlier.items():  # the paper's claim at each checkpoint of the same runs
         teams = team_table(stage)
         for mode in learner_modes(stage):
@@ -138,8 +149,9 @@ def _claims(rows: pd.DataFrame) -> list[dict[str, Any]]:
 
 
 def figures(rows: pd.DataFrame) -> Drawn:
+    rows, certified = split(rows)
     teams = team_table(at_budget(rows)[0])
-    drawn = [(_objective_against_robots(teams), "comparison")]
+    drawn = [(_objective_against_robots(teams, bound_table(certified)), "comparison")]
     if BASELINE in set(teams["label"]):
         drawn += [
             (_interval_figure(teams), "comparison_intervals"),
@@ -148,7 +160,7 @@ def figures(rows: pd.DataFrame) -> Drawn:
     return drawn
 
 
-def _objective_against_robots(teams: pd.DataFrame) -> plt.Figure:
+def _objective_against_robots(teams: pd.DataFrame, strips: pd.DataFrame) -> plt.Figure:
     table = seed_table(teams, ["label", "scenario", "n_robots"])
     bounds = teams.groupby(["scenario", "n_robots"])["upper_bound"].mean().reset_index()
     scenarios = scenario_order(teams)
@@ -180,8 +192,19 @@ def _objective_against_robots(teams: pd.DataFrame) -> plt.Figure:
             color="0.35",
             ls=(0, (6, 3)),
             lw=1.2,
-            label="certified upper bound",
+            label="block bound (certified)",
         )
+        mine = strips[strips["scenario"] == scenario] if len(strips) else pd.DataFrame()
+        if len(mine):
+            mine = mine.sort_values("robots")
+            ax.plot(
+                mine["robots"],
+                mine["best_bound"],
+                color="0.15",
+                ls=(0, (1.5, 1.5)),
+                lw=1.4,
+                label="best certified bound",
+            )
         ax.set_title(scenario)
         ax.set_xticks(sorted(sub["n_robots"].unique()))
         ax.set_xlabel("robots")
@@ -371,11 +394,14 @@ def _poi_figure(teams: pd.DataFrame) -> plt.Figure:
 
 def tables(rows: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
     """The share of every method's robot-steps spent on moves off the grid (0 where each acts
-    among admissible moves only), at each training budget."""
+    among admissible moves only), at each training budget; with certified bounds, each method's
+    objective over the best of them and the bounds themselves."""
+    rows, certified = split(rows)
     by = [c for c in ("method", "obs_mode", "train_timesteps") if c in rows]
     share = off_grid_share(rows, by=by)
     share["off_grid"] = (100 * share["off_grid"]).round(2)
-    return [("Robot-steps on moves off the grid (%), every evaluation episode", share)]
+    out = [("Robot-steps on moves off the grid (%), every evaluation episode", share)]
+    return out + bound_tables(at_budget(rows)[0], certified)
 
 
 CHECK = register_check(

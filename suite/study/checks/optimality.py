@@ -33,6 +33,7 @@ import pandas as pd  # noqa: E402
 
 from suite.labels import label_of, labels, learns, style_of  # noqa: E402
 from suite.stats import CI_LABEL, mean_ci, verdict_of  # noqa: E402
+from suite.study.checks.certified import split  # noqa: E402
 from suite.study.checks.registry import Check, register_check  # noqa: E402
 from suite.study.claims import BEYOND_PREFIX, everywhere, record  # noqa: E402
 from suite.study.figures import Drawn  # noqa: E402
@@ -53,7 +54,14 @@ BOUND_TARGET = 1.10
 #: slack for "no method above the optimum" (the env's and the solver's arithmetic)
 ABOVE_TOL = 1e-7
 #: the bounds a row may hold, and how a reader names them
-BOUNDS = {"upper_bound": "block bound (suite.bounds)"}
+BOUNDS = {
+    "upper_bound": "block bound (suite.bounds)",
+    "strip_bound": "strip bound (suite.strip_bound)",
+    "walk_bound": "walk bound (the solver's root)",
+    "best_bound": "best certified bound (the least of the three)",
+}
+#: the bounds a certify cell's rows hold
+CERTIFIED = ["strip_bound", "walk_bound"]
 
 
 def world_label(h: int, w: int, n: int, moves: int) -> str:
@@ -71,6 +79,11 @@ def _worlds(frame: pd.DataFrame) -> pd.Series:
 def episode_ratios(rows: pd.DataFrame) -> pd.DataFrame:
     """One row per method × input × episode: its objective, the episode's optimum (the
     ``exact`` row's, with ``proven``), their ratio, and each bound's ratio to the optimum."""
+    rows, certified = split(rows)
+    if not certified.empty:  # each episode's strip and walk bounds, from the certify cells
+        found = certified.groupby(EPISODE)[CERTIFIED].min()
+        rows = rows.drop(columns=CERTIFIED, errors="ignore").join(found, on=EPISODE)
+        rows["best_bound"] = rows[["upper_bound", *CERTIFIED]].min(axis=1, skipna=False)
     rows = rows.assign(label=labels(rows))
     agg: dict[str, tuple[str, str]] = {"objective": ("objective", "first")}
     for column in BOUNDS:
@@ -215,6 +228,24 @@ def claims(rows: pd.DataFrame) -> list[dict[str, Any]]:
             ][:20],
         )
     )
+    for column, name in BOUNDS.items():  # a bound below an optimum would be no bound
+        if f"{column}_ratio" not in exact or exact[f"{column}_ratio"].isna().all():
+            continue
+        below = exact[exact[column] < exact["optimum"] - ABOVE_TOL]
+        out.append(
+            record(
+                f"{BEYOND_PREFIX}The {name} is never below the optimum",
+                f"episodes whose bound lies more than {ABOVE_TOL:g} nats below the proven optimum",
+                len(below),
+                0,
+                "confirmed" if below.empty else "refuted",
+                episodes=int(exact[column].notna().sum()),
+                below=[
+                    f"{w}, seed {int(s)}, episode {int(e)}"
+                    for w, s, e in below[["world", "seed", "episode"]].itertuples(index=False)
+                ][:20],
+            )
+        )
     greedy = others[others["method"] == "sspg"]
     if not greedy.empty:
         settings = []

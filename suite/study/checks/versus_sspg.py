@@ -36,6 +36,7 @@ from suite.aggregate import scenarios  # noqa: E402
 from suite.labels import REFERENCE, label_of, labels, learns, style_of  # noqa: E402
 from suite.methods.symmetry import DECODING_LABEL  # noqa: E402
 from suite.stats import CI_LABEL, iqm, mean_ci, verdict_of  # noqa: E402
+from suite.study.checks.certified import bound_tables, split  # noqa: E402
 from suite.study.checks.registry import Check, register_check  # noqa: E402
 from suite.study.claims import BEYOND_PREFIX, everywhere, record  # noqa: E402
 from suite.study.figures import BASELINE, Drawn  # noqa: E402
@@ -54,6 +55,7 @@ def episode_ratios(rows: pd.DataFrame) -> pd.DataFrame:
     best any row of the study reached on it (the ``search`` method's among them), and the share
     of SSPG's gap to it the method closes; each one's share of the certified bound; its
     seconds."""
+    rows = split(rows)[0]  # the certified bounds' own rows hold no objective
     rows = rows.assign(scenario=scenarios(rows), label=labels(rows))
     rows["decoding"] = rows["decoding"].fillna("single") if "decoding" in rows else "single"
     agg = {"objective": ("objective", "first")}
@@ -353,13 +355,14 @@ def tables(rows: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
         shown["SSPG's share"] = table["bound_share_sspg"].map(number)
     if "seconds" in table:
         shown["seconds per episode"] = table["seconds"].map(number)
+    played, certified = split(rows)
     return [
         (
             "Each method against SSPG on the same episodes (decoded alike), and the share of the "
             "gap from SSPG to the episode's best known plan it closes",
             shown,
         )
-    ]
+    ] + bound_tables(played, certified)
 
 
 CHECK = register_check(

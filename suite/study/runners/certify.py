@@ -33,7 +33,7 @@ def run(cell: dict[str, Any]) -> pd.DataFrame:
         env.reset(seed=int(episode_seed))  # the start cells every method's episode starts from
         starts = [(int(r), int(c)) for r, c in (p[0] for p in env.paths)]
         start = time.perf_counter()
-        value = float(cls.certify(world, starts))  # type: ignore[attr-defined]
+        values = cls.certify(world, starts)  # type: ignore[attr-defined]
         seconds = time.perf_counter() - start
         for robot, cell_ in enumerate(starts):
             rows.append(
@@ -52,7 +52,7 @@ def run(cell: dict[str, Any]) -> pd.DataFrame:
                     "train_timesteps": None,
                     "train_seconds": 0.0,
                     **columns,
-                    "certified_bound": value,
+                    **{k: float(v) for k, v in values.items()},
                     "bound_seconds": seconds,
                 }
             )

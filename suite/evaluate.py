@@ -107,6 +107,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.method not in METHODS:
             raise ValueError(f"method must be one of {sorted(METHODS)}, got {args.method!r}")
         cls = METHODS[args.method]
+        if getattr(cls, "certifies", False):
+            raise ValueError(
+                f"method: {args.method!r} is a certified bound, not a player; list it in a "
+                "study's methods (its cells hold each episode's bound)"
+            )
         if args.model is not None and not cls.learns:
             raise ValueError(f"model: method {args.method!r} does not learn and takes no --model")
         if cls.learns and args.model is None:

@@ -376,7 +376,9 @@ def test_optimality_bound_claim_both_ways():
 
     def bound_verdict(frame):
         return next(
-            c["verdict"] for c in claims(frame) if "block bound" in c["claim"] and "(" in c["claim"]
+            c["verdict"]
+            for c in claims(frame)
+            if "block bound" in c["claim"] and "within" in c["claim"] and "every" not in c["claim"]
         )
 
     assert bound_verdict(loose) == "refuted"

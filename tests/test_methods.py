@@ -11,7 +11,11 @@ from suite.gp import reference as ref
 from suite.methods import METHODS, Method, make, register
 
 TINY = EnvConfig(height=6, width=7, n_robots=3, budget=5, starts="fixed")
-HEURISTICS = sorted(name for name, cls in METHODS.items() if not cls.learns)
+#: every method that plays without learning (a certified bound, such as ``certified_bound``, plays
+#: nothing: tests/test_certified.py covers it)
+HEURISTICS = sorted(
+    name for name, cls in METHODS.items() if not cls.learns and not getattr(cls, "certifies", False)
+)
 
 
 @pytest.mark.parametrize("name", HEURISTICS)

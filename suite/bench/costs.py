@@ -120,7 +120,8 @@ def eval_rows(quick: bool) -> list[dict]:
 
 def _eval_tasks(quick: bool) -> list[tuple]:
     worlds = (QUICK_SMALL,) if quick else (SMALL, WORLD)
-    return [("eval", config, name, quick) for config in worlds for name in sorted(METHODS)]
+    players = [n for n in sorted(METHODS) if not getattr(METHODS[n], "certifies", False)]
+    return [("eval", config, name, quick) for config in worlds for name in players]
 
 
 def _eval_row(config: EnvConfig, name: str, quick: bool) -> dict:

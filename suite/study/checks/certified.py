@@ -124,7 +124,9 @@ def bound_table(bounds: pd.DataFrame) -> pd.DataFrame:
                 "episodes": len(g),
             }
         )
-    return pd.DataFrame(out)
+    table = pd.DataFrame(out)  # the team budget (the paper's scenario) first
+    table["paper"] = ~table["scenario"].str.startswith("team budget")
+    return table.sort_values(["paper", "scenario", "robots"]).drop(columns="paper")
 
 
 #: the share of the best certified bound the issue asks the rollout to reach

@@ -69,6 +69,11 @@ def world_label(h: int, w: int, n: int, moves: int) -> str:
     return f"{h}×{w}, {n} robots × {moves} moves"
 
 
+def _tick(world: str) -> str:
+    """A world's label on three short lines (grid, robots, moves), so neighbours never touch."""
+    return world.replace(", ", "\n").replace(" × ", "\n× ")
+
+
 def _worlds(frame: pd.DataFrame) -> pd.Series:
     return pd.Series(
         [world_label(*map(int, key)) for key in frame[WORLD].itertuples(index=False)],
@@ -380,7 +385,7 @@ def figures(rows: pd.DataFrame) -> Drawn:
     ax.axhline(1.0, color="0.2", lw=1.2, label=f"{label_of(EXACT)} (= 1)")
     ax.axhline(GREEDY_FLOOR, color="0.5", lw=1.0, ls=":", label="1 − 1/e")
     ax.set_xticks(range(len(order)))
-    ax.set_xticklabels([w.replace(", ", "\n") for w in order], fontsize=8)
+    ax.set_xticklabels([_tick(w) for w in order], fontsize=8)
     ax.set_xlim(-0.6, len(order) - 0.4)
     low = float(min(others["ratio"].min(), GREEDY_FLOOR))
     ax.set_ylim(max(0.0, low - 0.05), 1.03)
@@ -424,7 +429,7 @@ def figures(rows: pd.DataFrame) -> Drawn:
         ax2.axhline(1.0, color="0.2", lw=1.2, label="the optimum (= 1)")
         ax2.axhline(BOUND_TARGET, color="0.5", lw=1.0, ls=":", label=f"{BOUND_TARGET:.2f}× target")
         ax2.set_xticks(range(len(order)))
-        ax2.set_xticklabels([w.replace(", ", "\n") for w in order], fontsize=8)
+        ax2.set_xticklabels([_tick(w) for w in order], fontsize=8)
         ax2.set_xlim(-0.6, len(order) - 0.4)
         ax2.set_ylabel("certified bound / the episode's optimum")
         ax2.set_xlabel("world (smallest first)")

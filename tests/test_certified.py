@@ -122,6 +122,8 @@ def test_share_of_the_best_bound_claim_both_ways():
     assert _verdict(_synthetic([0.90, 0.88, 0.92])) == "confirmed"
     assert _verdict(_synthetic([0.70, 0.72, 0.68])) == "refuted"
     assert _verdict(_synthetic([0.60, 1.05, 0.82, 0.90])) == "inconclusive"
+    played, _ = split(_synthetic([0.9]))
+    assert share_claims(over_best(played, played.iloc[0:0]), "rollout", 0.82) == []  # no bounds
     played, bounds = split(_synthetic([0.9]))
     table = ratio_table(over_best(played, bounds))
     assert table["over_best"].iloc[0] == pytest.approx(0.9)  # the least bound: the strip's 100

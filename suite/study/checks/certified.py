@@ -135,7 +135,9 @@ ROLLOUT_TARGET = 0.82
 
 def share_claims(ratios: pd.DataFrame, method: str, target: float) -> list[dict[str, Any]]:
     """``method`` reaches ``target`` of the best certified bound on average, per scenario and
-    robot count, and at every one."""
+    robot count, and at every one (none without bounds)."""
+    if ratios.empty:
+        return []
     table = ratio_table(ratios[ratios["method"] == method])
     if table.empty:
         return []

@@ -150,3 +150,22 @@ def test_optimality_check_says_a_bound_below_the_optimum():
 
     assert verdict(10.5) == "confirmed"
     assert verdict(9.5) == "refuted"
+
+
+def test_the_record_page_says_what_the_bound_is_and_how_tight_it_proved(tmp_path):
+    import json
+
+    from suite.record.pages import _BEST, _SHARE, bounds_note
+
+    assert bounds_note(tmp_path) == ""  # no claims: no note
+    (tmp_path / "optimality").mkdir()
+    (tmp_path / "comparison").mkdir()
+    over = [{"claim": f"{_BEST} 1.10× (w{i})", "value": 0.9, "detail": {"bound_over_optimum": v}}
+            for i, v in enumerate([1.02, 1.07])]  # fmt: skip
+    (tmp_path / "optimality" / "claims.json").write_text(json.dumps(over))
+    assert bounds_note(tmp_path) == ""  # one study alone says nothing
+    share = [{"claim": f"{_SHARE} budget 40%, {n} robots)", "value": v, "detail": {}}
+             for n, v in [(3, 0.85), (4, 0.87)]]  # fmt: skip
+    (tmp_path / "comparison" / "claims.json").write_text(json.dumps(share))
+    note = bounds_note(tmp_path)
+    assert "1.02–1.07× the optimum" in note and "reaches 0.85–0.87 of it" in note

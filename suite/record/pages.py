@@ -112,6 +112,39 @@ def provenance(results: Path) -> str:
     )
 
 
+#: the claims whose values say how tight the best certified bound is
+_BEST = "[beyond the paper] The best certified bound (the least of the three) is within"
+_SHARE = "[beyond the paper] Rollout reaches 0.82 of the best certified bound on average (team"
+
+
+def bounds_note(results: Path) -> str:
+    """What the best certified bound is and how tight it proved, from the committed claims of
+    ``optimality`` (bound over the optimum, per world) and ``comparison`` (the rollout's share of
+    it on the paper's world, team budget); empty where either study has no such claims."""
+
+    def claims_of(name: str) -> list[dict]:
+        path = results / name / "claims.json"
+        return json.loads(path.read_text()) if path.is_file() else []
+
+    over = [
+        float(c["detail"]["bound_over_optimum"])
+        for c in claims_of("optimality")
+        if c["claim"].startswith(_BEST) and "bound_over_optimum" in c.get("detail", {})
+    ]
+    share = [float(c["value"]) for c in claims_of("comparison") if c["claim"].startswith(_SHARE)]
+    if not over or not share:
+        return ""
+    return (
+        "**Bounds.** Each episode's best certified bound is the least of the block bound "
+        "(`suite/bounds.py`), the strip bound and the walk bound (`suite/strip_bound.py`, the "
+        "`certified_bound` cells); [what each is and why it is a bound]"
+        "(optimum.md#the-certified-bound-items-4-and-5). Where the optimum is proven "
+        f"(`optimality`, {len(over)} worlds) it is {_num(min(over))}–{_num(max(over))}× the "
+        "optimum on average, world by world; on the paper's world (`comparison`, team budget) "
+        f"the rollout reaches {_num(min(share))}–{_num(max(share))} of it at every robot count."
+    )
+
+
 def _summaries(claims: list[dict]) -> list[dict]:
     """The claims that sum up settings ("... in every setting", "... at every other robot
     count"): those whose detail counts the settings' verdicts."""
@@ -307,6 +340,7 @@ def record_page(results: Path) -> str:
             "",
             provenance(results),
             "",
+            *([bounds_note(results), ""] if bounds_note(results) else []),
             "## Each study: its figure beside its claims",
             "",
             figures(results),

@@ -13,10 +13,16 @@ $(BIN)/python:
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
 # torch first, pinned: on this bench's machines the CPU build of 2.13.0 lies on disk; an unpinned
-# torch would pull a multi-GB CUDA build.
-install: $(BIN)/python
+# torch would pull a multi-GB CUDA build. Installed once: the stamp is remade when pyproject.toml
+# changes (delete it, or the venv, to install again).
+STAMP := $(VENV)/.installed
+
+$(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/pip install --quiet "torch==2.13.0" || $(BIN)/pip install --quiet "torch>=2.3"
 	$(BIN)/pip install --quiet -e ".[dev,ray]"
+	touch $(STAMP)
+
+install: $(STAMP)
 
 # the fast lane: unit and contract tests on both cores
 test: install

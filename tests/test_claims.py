@@ -599,6 +599,27 @@ def test_every_figure_is_drawn_as_png_and_pdf(check, rows, tmp_path):
         assert pdf.read_bytes()[:5] == b"%PDF-" and pdf.stat().st_size > 5_000
 
 
+def marker_clashes() -> list[str]:
+    """Each marker that two registered methods declare, named with its owners (``marker "v" is
+    qrdqn's and mine's``): a figure must tell every method apart without colour. A method whose
+    ``style`` is left out gets a fallback look and is not counted."""
+    from suite.methods import METHODS
+    from suite.style import Family, Style
+
+    owners: dict[str, list[str]] = {}
+    for name, cls in METHODS.items():
+        style = getattr(cls, "style", None)
+        if isinstance(style, (Family, Style)):
+            owners.setdefault(style.marker, []).append(name)
+    return [
+        f'marker "{marker}" is '
+        + " and ".join(f"{n}'s" for n in names)
+        + " (give one a marker no other method uses)"
+        for marker, names in owners.items()
+        if len(names) > 1
+    ]
+
+
 def test_every_label_has_its_own_colour_marker_and_line_style():
     from suite.labels import every_label, style_of
     from suite.methods import METHODS
@@ -620,10 +641,38 @@ def test_every_label_has_its_own_colour_marker_and_line_style():
     assert paper.linestyle != ours.linestyle and paper.fill != ours.fill
     # no two methods share a marker, so none is told apart by colour alone
     markers = [f.marker for f in families.values()] + [h.marker for h in looks.values()]
+    assert not marker_clashes(), "; ".join(marker_clashes())
     assert len(markers) == len(set(markers))
     # the uncertainty study's checkpoints keep their learner's style
     assert style_of("MF-LSTM-DQN (paper input) after 400 episodes") == paper
     assert style_of("SSPG") == looks["sspg"]
+
+
+def test_a_marker_clash_is_named_with_its_owners():
+    """A new method that takes qrdqn's marker fails the style test with a message naming both."""
+    from suite.methods import METHODS, Method, register
+    from suite.style import Style
+
+    taken = METHODS["qrdqn"].style.marker
+
+    class Clash(Method):
+        name = "clash_test"
+        summary = "a method whose marker is taken"
+        style = Style("#123456", taken, "-")
+
+        def act(self, env, observations):
+            return {agent: 0 for agent in env.agents}
+
+    assert marker_clashes() == []
+    register(Clash)
+    try:
+        assert marker_clashes() == [
+            f"marker \"{taken}\" is qrdqn's and clash_test's (give one a marker no other "
+            "method uses)"
+        ]
+    finally:
+        METHODS.pop("clash_test")
+    assert marker_clashes() == []
 
 
 def test_the_comparison_draws_interval_and_improvement_figures(tmp_path):

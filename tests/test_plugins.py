@@ -48,7 +48,7 @@ def plugin_path(tmp_path, monkeypatch):
 
 def test_a_plugin_method_is_registered_and_evaluates(plugin_path):
     _install(plugin_path, "stay_north = north_plugin:Stay")
-    assert load_plugins() == ["stay_north"]
+    assert load_plugins(path=[str(plugin_path)]) == ["stay_north"]
     cfg = EnvConfig(height=5, width=5, n_robots=2, budget=3)
     rows = evaluate(cfg, "stay_north", episodes=2, seed=0)
     assert set(rows["method"]) == {"stay_north"} and len(rows) == 2 * 2
@@ -82,7 +82,7 @@ def test_a_plugin_is_seen_by_the_command_line(plugin_path, tmp_path):
 def test_a_broken_plugin_is_named_in_a_warning_and_left_out(plugin_path, entry, message):
     _install(plugin_path, entry, PLUGIN + "\nPLUGIN_CONSTANT = 3\n")
     with pytest.warns(RuntimeWarning, match="method plugin not loaded") as caught:
-        assert load_plugins() == []
+        assert load_plugins(path=[str(plugin_path)]) == []
     assert message in str(caught[0].message) and entry.split(" =")[0] in str(caught[0].message)
     assert "other_name" not in METHODS
 
@@ -98,7 +98,7 @@ def test_installing_a_plugin_stales_no_stored_cell_and_fingerprints_its_own(plug
 
     before = prints()
     _install(plugin_path, "stay_north = north_plugin:Stay")
-    assert load_plugins() == ["stay_north"]
+    assert load_plugins(path=[str(plugin_path)]) == ["stay_north"]
     after = prints()
     assert {m: p for m, p in after.items() if m != "stay_north"} == before
     edited = PLUGIN.replace("{agent: 0 for", "{agent: 4 for")
@@ -107,3 +107,26 @@ def test_installing_a_plugin_stales_no_stored_cell_and_fingerprints_its_own(plug
     again = prints()
     assert again["stay_north"] != after["stay_north"]
     assert {m: p for m, p in again.items() if m != "stay_north"} == before
+
+
+def test_the_tests_load_only_their_own_plugin_whatever_else_is_installed(
+    plugin_path, tmp_path_factory
+):
+    """Another plugin package on the path (as a user's would be) changes nothing the tests load
+    from their own folder; loading from everywhere does see it (the isolation is real)."""
+    other = tmp_path_factory.mktemp("installed")
+    (other / "lazy_plugin.py").write_text(PLUGIN.replace("stay_north", "lazy_rw"))
+    info = other / "lazy_plugin-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: lazy-plugin\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text("[mfis_suite.methods]\nlazy_rw = lazy_plugin:Stay\n")
+    sys.path.insert(0, str(other))
+    try:
+        _install(plugin_path, "stay_north = north_plugin:Stay")
+        assert load_plugins(path=[str(plugin_path)]) == ["stay_north"]
+        METHODS.pop("stay_north", None)
+        assert "lazy_rw" in load_plugins()  # without the isolation the other one is loaded too
+    finally:
+        sys.path.remove(str(other))
+        METHODS.pop("lazy_rw", None)
+        sys.modules.pop("lazy_plugin", None)

@@ -14,6 +14,7 @@ the group when it is first imported, so every command, study and test sees the m
 from __future__ import annotations
 
 import warnings
+from collections.abc import Iterable, Sequence
 from importlib import metadata
 from types import ModuleType
 
@@ -22,10 +23,28 @@ from suite.methods.base import METHODS, Method, register
 ENTRY_POINT_GROUP = "mfis_suite.methods"
 
 
-def load_plugins(group: str = ENTRY_POINT_GROUP) -> list[str]:
-    """Load every entry point of ``group``; returns the names of the methods it added."""
+def _entry_points(group: str, path: Sequence[str] | None) -> Iterable[metadata.EntryPoint]:
+    """The entry points of ``group``: of every installed distribution, or (``path``) only of
+    those found in these folders."""
+    if path is None:
+        return metadata.entry_points(group=group)
+    return [
+        entry
+        for dist in metadata.distributions(path=list(path))
+        for entry in dist.entry_points
+        if entry.group == group
+    ]
+
+
+def load_plugins(group: str = ENTRY_POINT_GROUP, path: Sequence[str] | None = None) -> list[str]:
+    """Load every entry point of ``group``; returns the names of the methods it added.
+
+    :param path: look only in the distributions of these folders (default: every installed
+        one); the suite's tests pass their own folder, so that plugins a user has installed
+        do not change what they load.
+    """
     added = []
-    for entry in metadata.entry_points(group=group):
+    for entry in _entry_points(group, path):
         where = f"entry point {entry.name!r} ({entry.value}) of group {group!r}"
         try:
             obj = entry.load()

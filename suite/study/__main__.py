@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -171,6 +172,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 1
         report = report_folder(args.reports, args.quick) / f"{spec.name}.html"
         print(f"{spec.name}: {out}" + ("" if args.no_report else f" (report: {report})"))
+        for line in verdict_lines(out / "claims.json", list(getattr(spec, "headline", []))):
+            print(line)
         if args.update_baseline:
             from suite.study.baseline import update_baseline
             from suite.study.table import load_rows
@@ -178,6 +181,32 @@ def main(argv: Sequence[str] | None = None) -> int:
             for line in update_baseline(load_rows(out)):
                 print(f"baseline: {line}")
     return 0
+
+
+#: a study with at most this many claims has each printed; a larger one its headline's
+MAX_PRINTED = 8
+#: how each verdict reads on the terminal
+MARKS = {"confirmed": "✓ confirmed", "refuted": "✗ refuted", "inconclusive": "? inconclusive"}
+
+
+def verdict_lines(claims_path: Path, headline: list[str]) -> list[str]:
+    """What a finished run concluded: the count of each verdict, then each claim (a study with
+    more than ``MAX_PRINTED`` claims: its headline's only), so that a reader sees the verdicts
+    without opening a file; nothing when the run wrote no claims."""
+    if not claims_path.is_file():
+        return []
+    claims = json.loads(claims_path.read_text())
+    if not claims:
+        return []
+    counts = {v: sum(c["verdict"] == v for c in claims) for v in MARKS}
+    lines = [
+        f"verdicts: {len(claims)} claim{'s' if len(claims) != 1 else ''}, "
+        + ", ".join(f"{k} {v}" for v, k in counts.items())
+        + f" ({claims_path})"
+    ]
+    shown = claims if len(claims) <= MAX_PRINTED else [c for c in claims if c["claim"] in headline]
+    lines += [f"  {MARKS.get(c['verdict'], c['verdict'])}: {c['claim']}" for c in shown]
+    return lines
 
 
 def _environment(args: argparse.Namespace) -> str | None:

@@ -558,14 +558,14 @@ def test_a_spec_that_cannot_be_read_is_left_out_and_stops_only_its_own_run(
     (tmp_path / "studies").mkdir()
     (tmp_path / "studies" / "tiny-old.toml").write_text(TINY)  # not a study name
     (tmp_path / "studies" / "draft.toml").write_text("kind = [\n")  # not TOML
-    with pytest.warns(RuntimeWarning) as caught:
-        names = available_studies()
-    said = " | ".join(str(w.message) for w in caught)
-    assert "tiny-old.toml: a study's name is letters, digits and underscores" in said
+    names = available_studies()
+    available_studies()  # a second listing in the same command says nothing more
+    said = capsys.readouterr().err.splitlines()
+    line = f"note: study spec left out: {tmp_path / 'studies' / 'tiny-old.toml'}: a study's name "
+    assert said == [line + "is letters, digits and underscores"]  # one line, no source quoted
     record = record_studies()  # the record's policy: it reads no spec of its own folder
-    with pytest.warns(RuntimeWarning) as caught:  # a folder's own `all` reads every spec
-        spec_module.flagged_studies(tmp_path / "studies")
-    assert "draft.toml: not valid TOML" in " | ".join(str(w.message) for w in caught)
+    spec_module.flagged_studies(tmp_path / "studies")  # a folder's own `all` reads every spec
+    assert "draft.toml: not valid TOML" in capsys.readouterr().err
     assert "tiny-old" not in names and "draft" in names and "comparison" in names
     shipped = [p.stem for p in spec_module.STUDIES_DIR.glob("*.toml")]
     assert set(record) <= set(shipped) and "comparison" in record and "draft" not in record

@@ -23,7 +23,6 @@ import functools
 import math
 import re
 import sys
-import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any
@@ -487,11 +486,16 @@ def spec_path(name: str, directory: Path | None = None) -> Path | None:
     return None
 
 
+#: the left-out specs already named in this process (each is named once per command)
+_SAID: set[str] = set()
+
+
 def _left_out(why: str) -> None:
-    """A spec that listing cannot use: named in a warning and left out; only the spec a run asks
-    for can stop it. The warning is issued from one place per reason, so Python's default filter
-    shows each message once per process."""
-    warnings.warn(f"study spec left out: {why}", RuntimeWarning, stacklevel=2)
+    """A spec that listing cannot use: named on stderr in one line, once per process (one
+    command), and left out; only the spec a run asks for can stop it."""
+    if why not in _SAID:
+        _SAID.add(why)
+        print(f"note: study spec left out: {why}", file=sys.stderr)
 
 
 def available_studies(directory: Path | None = None) -> list[str]:

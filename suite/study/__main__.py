@@ -12,7 +12,14 @@ from suite.cli import os_error_line, refuse
 from suite.provenance import SOURCE_ROOT
 from suite.study.executors import EXECUTORS
 from suite.study.runner import CellFailed, FolderInUse, report_folder, result_folder, run_study
-from suite.study.spec import STUDIES_DIR, available_studies, expand, load_spec, record_studies
+from suite.study.spec import (
+    STUDIES_DIR,
+    available_studies,
+    expand,
+    load_spec,
+    record_studies,
+    world_line,
+)
 
 EPILOG = f"""\
 where studies are found: NAME.toml in ./studies of the current folder first (your own study, or a
@@ -138,6 +145,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     for spec in specs:
         for warning in spec.warnings(args.quick, args.seeds):
             print(f"warning: {warning}", file=sys.stderr)
+        print(f"{spec.name}:{world_line(spec, args.quick).removeprefix(' ')}")
         try:
             out = run_study(
                 spec.name,

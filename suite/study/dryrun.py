@@ -52,7 +52,7 @@ from suite.methods import METHODS
 from suite.study.keys import cell_key
 from suite.study.kinds import kind_of
 from suite.study.runner import result_folder
-from suite.study.spec import StudySpec, expand
+from suite.study.spec import StudySpec, expand, world_line
 from suite.study.store import STALE, CellStore
 
 #: the bench figures shipped with the package, used where ``RESULTS/bench`` lacks a file
@@ -425,6 +425,7 @@ def format_plan(p: Plan, workers: int) -> str:
         for why in p.status
         if why is not None and why != "missing"
     )
+    lines.append(world_line(p.spec, p.quick))
     if unusable:
         lines.append(f"  stored but run again: {_counts(list(unusable.elements()))}")
     lines.append(f"  kinds (cells): {_counts([c['kind'] for c in p.cells])}")

@@ -556,8 +556,14 @@ def load_spec(name: str, directory: Path | None = None) -> StudySpec:
         raise ValueError(
             f"study must be one of {available_studies(directory)} or 'all', got {name!r}"
         )
+    text = path.read_text()
+    if not text.strip():
+        raise ValueError(
+            f"{path}: the file is empty; a spec gives kind, check, figure, claim and a [paper] "
+            'or [quick] table (docs/studies.md, "The spec format")'
+        )
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ValueError(f"{path}: not valid TOML ({err})") from None
     where = path.name
@@ -577,7 +583,7 @@ def load_spec(name: str, directory: Path | None = None) -> StudySpec:
     world = dict(data.get("world", {}))
     try:
         EnvConfig(**world)  # validates the base world
-    except TypeError as err:
+    except (TypeError, ValueError) as err:
         raise ValueError(f"{where}: [world] {err}") from None
     given = [s for s in ("paper", "quick") if s in data]
     if not given:
@@ -819,12 +825,35 @@ def expand(spec: StudySpec, quick: bool, seeds: int | None = None) -> list[dict[
                     world: dict[str, Any] = dict(base, n_robots=n, obs_mode=mode, **setting)
                     try:
                         worlds.append(EnvConfig(**world))  # validates every expanded world
-                    except TypeError as err:
-                        raise ValueError(f"{spec.path.name}: {err}") from None
+                    except (TypeError, ValueError) as err:
+                        table = "quick" if quick else "paper"
+                        raise ValueError(
+                            f"{spec.path.name}: [{table}] with [world]: {err}"
+                        ) from None
                 for seed in range(int(n_seeds)):
                     for config in worlds:
                         cells += _cells_of(spec, scale, config, seed, config is worlds[0], swept)
     return cells
+
+
+def world_line(spec: StudySpec, quick: bool) -> str:
+    """Which world a study runs on, and where each part comes from: the ``[world]`` table's
+    values, then what the scale sweeps, the rest ``EnvConfig``'s defaults (a spec without a
+    ``[world]`` table runs on the default world, and says so)."""
+    scale = spec.scale(quick)
+    table = "quick" if quick else "paper"
+    base = EnvConfig(**spec.world)
+    given = ", ".join(f"{k} {v}" for k, v in spec.world.items()) or "none"
+    swept = [k for k in ("grid", "robots", "budget", "budget_pct", "lengthscale")
+             if getattr(scale, k, None)]  # fmt: skip
+    default = (
+        f"{base.height}×{base.width} grid, {base.n_robots} robots, lengthscale "
+        f"{base.lengthscale:g}, nugget {base.nugget:g}, starts {base.starts}"
+    )
+    return (
+        f"  world: {default} ([world] gives {given}, the rest are EnvConfig's defaults; "
+        f"[{table}] sweeps {', '.join(swept) or 'nothing'})"
+    )
 
 
 def _cells_of(

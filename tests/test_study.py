@@ -65,7 +65,7 @@ def test_bad_study_inputs_fail_before_work(tmp_path, capsys):
     for args, message in [
         (["nope"], "study must be one of"),
         (["regression", "--workers", "0"], "workers must be an integer ≥ 1"),
-        (["regression", "--executor", "dask"], "executor must be one of"),
+        (["regression", "--executor", "dask"], "argument --executor: invalid choice: 'dask'"),
         (["regression", "--address", "x:1"], "address: only with --executor ray"),
         (["regression", "--seeds", "0"], "seeds must be an integer ≥ 1"),
         (["regression", "--studies", str(tmp_path / "none")], "studies: no such folder"),

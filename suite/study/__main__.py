@@ -8,18 +8,10 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from suite.cli import os_error_line, refuse
-from suite.provenance import SOURCE_ROOT
-from suite.study.executors import EXECUTORS
-from suite.study.runner import CellFailed, FolderInUse, report_folder, result_folder, run_study
-from suite.study.spec import (
-    STUDIES_DIR,
-    available_studies,
-    expand,
-    load_spec,
-    record_studies,
-    world_line,
-)
+from suite.study.names import STUDIES_DIR, available_studies, record_names
+
+#: where a study's cells run (``suite.study.executors.EXECUTORS``, which imports more)
+EXECUTORS = ("local", "ray")
 
 EPILOG = f"""\
 where studies are found: NAME.toml in ./studies of the current folder first (your own study, or a
@@ -51,14 +43,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument(
         "name",
-        help=f"a study, one of {available_studies()}, or 'all' (the record: {record_studies()})",
+        help=f"a study, one of {available_studies()}, or 'all' (the record: {record_names()})",
     )
     parser.add_argument(
         "--quick", action="store_true", help="the small sweep (minutes on two cores)"
     )
     parser.add_argument("--seeds", type=int, help="number of seeds (default: the spec's)")
     parser.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
-    parser.add_argument("--executor", default="local", help=f"one of {EXECUTORS} (default local)")
+    parser.add_argument(
+        "--executor", default="local", choices=EXECUTORS, help="where cells run (default local)"
+    )
     parser.add_argument("--address", help="Ray cluster address (with --executor ray)")
     parser.add_argument(
         "--studies",
@@ -85,6 +79,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("--no-progress", action="store_true", help="hide progress bars")
     args = parser.parse_args(argv)
+    # the heavy imports (the learners, torch) only once the arguments are read: --help is quick
+    from suite.cli import os_error_line, refuse
+    from suite.provenance import SOURCE_ROOT
+    from suite.study.runner import CellFailed, FolderInUse, report_folder, result_folder, run_study
+    from suite.study.spec import expand, load_spec, record_studies, world_line
+
     studies = None if args.studies is None else Path(args.studies)
     try:
         if studies is not None and not studies.is_dir():

@@ -50,6 +50,17 @@ from suite.meanfield import MeanFieldConfig
 from suite.methods import METHODS, learner
 from suite.study.keys import cell_key
 from suite.study.kinds import KINDS, kind_of, resolved_hyperparameters  # noqa: F401
+from suite.study.names import (  # noqa: F401  (re-exported: where specs are found)
+    _SAID,
+    LOCAL_STUDIES,
+    NAME,
+    STUDIES_DIR,
+    _left_out,
+    available_studies,
+    record_names,
+    spec_path,
+    study_dirs,
+)
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -68,14 +79,8 @@ __all__ = [
     "resolved_hyperparameters",
 ]
 
-#: the specs shipped with the package (package data)
-STUDIES_DIR = Path(__file__).resolve().parents[1] / "studies"
-#: where a user's own specs are looked up first, relative to the current folder
-LOCAL_STUDIES = Path("studies")
 #: the protocol study's two readings of the paper's start rule
 START_RULES = ("random", "fixed")
-#: what a study name may be: it becomes a folder and a file name
-NAME = re.compile(r"[A-Za-z0-9_]+")
 #: seeds below which a paper-scale run warns (intervals over fewer seeds are very wide)
 MIN_PAPER_SEEDS = 5
 
@@ -470,57 +475,13 @@ TOP_KEYS = {f.name for f in dataclasses.fields(StudySpec)} - {"name", "path", "s
 TOP_KEYS |= {"paper", "quick"}
 
 
-def study_dirs(directory: Path | None = None) -> list[Path]:
-    """The folders a spec is looked up in, first match wins: ``directory`` alone if given, else
-    ``./studies`` of the current folder and then the shipped specs."""
-    if directory is not None:
-        return [Path(directory)]
-    return [Path.cwd() / LOCAL_STUDIES, STUDIES_DIR]
-
-
-def spec_path(name: str, directory: Path | None = None) -> Path | None:
-    """The file of study ``name`` (see ``study_dirs``), or None if there is none."""
-    for folder in study_dirs(directory):
-        if (folder / f"{name}.toml").is_file():
-            return folder / f"{name}.toml"
-    return None
-
-
-#: the left-out specs already named in this process (each is named once per command)
-_SAID: set[str] = set()
-
-
-def _left_out(why: str) -> None:
-    """A spec that listing cannot use: named on stderr in one line, once per process (one
-    command), and left out; only the spec a run asks for can stop it."""
-    if why not in _SAID:
-        _SAID.add(why)
-        print(f"note: study spec left out: {why}", file=sys.stderr)
-
-
-def available_studies(directory: Path | None = None) -> list[str]:
-    """Names of the studies with a spec file (see ``study_dirs``). A file whose name is not a
-    study name (letters, digits and underscores) is named in a warning and left out."""
-    names = set()
-    for folder in study_dirs(directory):
-        for path in sorted(folder.glob("*.toml")):
-            if NAME.fullmatch(path.stem):
-                names.add(path.stem)
-            else:
-                _left_out(f"{path}: a study's name is letters, digits and underscores")
-    return sorted(names)
-
-
 def record_studies(directory: Path | None = None) -> list[str]:
     """What ``all`` runs: the studies of the committed record as its policy lists them
     (``suite/record/policy.toml``), those with a spec; with a ``directory`` of one's own specs,
     its studies whose ``record`` is not false, in the order of their paper figures (Fig. 2 to
     Fig. 6), then by name (a spec that cannot be read is named in a warning and left out)."""
     if directory is None:
-        from suite.study.policy import policy
-
-        names = set(available_studies())
-        return [name for name in policy().studies if name in names]
+        return record_names()
     return flagged_studies(directory)
 
 

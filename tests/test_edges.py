@@ -1,0 +1,38 @@
+"""Messages at the edges (issue 51, item 5): the study command's --help reads no learner, and its
+--executor shows its choices as the other commands do."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from suite.study.__main__ import EXECUTORS, main
+
+
+def test_help_imports_no_learner_and_no_torch():
+    code = (
+        "import sys\n"
+        "from suite.study.__main__ import main\n"
+        "try:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
+        "heavy = sorted(m for m in ('torch', 'stable_baselines3', 'suite.methods', 'suite.env')"
+        " if m in sys.modules)\n"
+        "print('HEAVY', heavy)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert "HEAVY []" in out.stdout, out.stdout[-500:]
+    assert "comparison" in out.stdout  # the studies are still listed
+
+
+def test_executor_choices_read_as_argparse_choices(capsys):
+    from suite.study.executors import EXECUTORS as RUNS
+
+    assert tuple(EXECUTORS) == tuple(RUNS)  # the light copy cannot drift from the real one
+    with pytest.raises(SystemExit) as stop:
+        main(["--help"])
+    assert stop.value.code == 0 and "--executor {local,ray}" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as stop:
+        main(["regression", "--quick", "--executor", "dask"])
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and "invalid choice: 'dask' (choose from" in err

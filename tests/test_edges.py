@@ -36,3 +36,13 @@ def test_executor_choices_read_as_argparse_choices(capsys):
         main(["regression", "--quick", "--executor", "dask"])
     err = capsys.readouterr().err
     assert stop.value.code == 2 and "invalid choice: 'dask' (choose from" in err
+
+
+def test_the_progress_bar_draws_its_last_line_once_and_nothing_for_no_work(capsys):
+    from suite.study.executors import execute
+
+    assert list(execute(abs, [-1, -2, -3], progress=True, desc="t")) == [1, 2, 3]
+    drawn = capsys.readouterr().err.replace("\r", "\n").splitlines()
+    assert sum("3/3" in line for line in drawn) == 1, drawn
+    assert list(execute(abs, [], progress=True, desc="t")) == []
+    assert capsys.readouterr().err == ""  # no "0cell [00:00, ?cell/s]", twice or once

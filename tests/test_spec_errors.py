@@ -51,7 +51,7 @@ def test_an_empty_file_and_a_missing_kind_say_so(tmp_path):
 def test_a_spec_without_a_world_table_names_the_default_world(tmp_path):
     spec = _spec(tmp_path, HEAD + QUICK)()
     line = world_line(spec, quick=True)
-    assert "world: 19×19 grid, 7 robots" in line and "[world] gives none" in line
+    assert "world: 19×19 grid, robots [2]" in line and "[world] gives none" in line
     given = _spec(tmp_path, f"{HEAD}[world]\nheight = 6\nwidth = 6\n{QUICK}", "six")()
     assert "world: 6×6 grid" in world_line(given, True) and "gives height 6, width 6" in (
         world_line(given, True)

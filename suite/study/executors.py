@@ -80,7 +80,8 @@ def execute(
         raise ValueError(f"executor must be one of {EXECUTORS}, got {executor!r}")
     if workers < 1:
         raise ValueError(f"workers must be an integer ≥ 1, got {workers}")
-    bar = tqdm(total=len(items), desc=desc, unit="cell", disable=not progress)
+    # nothing to run draws no bar (it would print "0cell" twice)
+    bar = tqdm(total=len(items), desc=desc, unit="cell", disable=not progress or not items)
     try:
         if executor == "ray":
             yield from _ray(fn, items, workers, address, bar)
@@ -91,7 +92,7 @@ def execute(
                 except Exception as err:
                     raise ItemFailed(index, err) from err
                 yield result
-                bar.update(1)
+                _advance(bar)
         else:
             context = multiprocessing.get_context("spawn")
             pool = ProcessPoolExecutor(
@@ -111,7 +112,7 @@ def execute(
                         raise ItemFailed(futures[future], err) from err
                     finished.add(futures[future])
                     yield result
-                    bar.update(1)
+                    _advance(bar)
                 completed = True
             finally:
                 if completed:  # idle workers exit on their own, releasing the pool's queues
@@ -120,6 +121,15 @@ def execute(
                     _stop(pool)
     finally:
         bar.close()
+
+
+def _advance(bar: Any) -> None:
+    """One more item done. The last one is counted without drawing: ``close`` draws the final
+    line, so it is printed once (twice in a log, where no carriage return hides the first)."""
+    if bar.total is not None and bar.n + 1 >= bar.total:
+        bar.n += 1
+    else:
+        bar.update(1)
 
 
 def _stop(pool: ProcessPoolExecutor) -> None:
@@ -161,7 +171,7 @@ def _ray(
                         ray.cancel(other, force=True)
                     raise ItemFailed(index[ref], err) from err
                 yield result
-                bar.update(1)
+                _advance(bar)
     finally:
         if started:
             ray.shutdown()

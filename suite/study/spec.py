@@ -807,9 +807,15 @@ def world_line(spec: StudySpec, quick: bool) -> str:
     given = ", ".join(f"{k} {v}" for k, v in spec.world.items()) or "none"
     swept = [k for k in ("grid", "robots", "budget", "budget_pct", "lengthscale")
              if getattr(scale, k, None)]  # fmt: skip
+    grid = (
+        f"{'/'.join(f'{g}×{g}' for g in scale.grid)} grids"
+        if scale.grid
+        else f"{base.height}×{base.width} grid"
+    )
+    team = f"robots {list(scale.robots)}" if scale.robots else f"{base.n_robots} robots"
     default = (
-        f"{base.height}×{base.width} grid, {base.n_robots} robots, lengthscale "
-        f"{base.lengthscale:g}, nugget {base.nugget:g}, starts {base.starts}"
+        f"{grid}, {team}, lengthscale {base.lengthscale:g}, nugget {base.nugget:g}, "
+        f"starts {base.starts}"
     )
     return (
         f"  world: {default} ([world] gives {given}, the rest are EnvConfig's defaults; "

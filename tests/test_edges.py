@@ -46,3 +46,45 @@ def test_the_progress_bar_draws_its_last_line_once_and_nothing_for_no_work(capsy
     assert sum("3/3" in line for line in drawn) == 1, drawn
     assert list(execute(abs, [], progress=True, desc="t")) == []
     assert capsys.readouterr().err == ""  # no "0cell [00:00, ?cell/s]", twice or once
+
+
+SLOW = """kind = "evaluate"
+check = "comparison"
+figure = "x"
+claim = "x"
+[world]
+height = 10
+width = 10
+[quick]
+seeds = 20
+episodes = 200
+robots = [3]
+budget = [10]
+methods = ["rollout", "sspg"]
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("everyone", [False, True], ids=["the command", "its process group"])
+def test_ctrl_c_with_two_workers_leaks_nothing(tmp_path, everyone):
+    """Ctrl-C (SIGINT to the command, or to its whole process group as a terminal sends it) with
+    --workers 2: exit 130, the resume line, and no "leaked semaphore objects" warning."""
+    import os
+    import signal
+    import time
+
+    (tmp_path / "studies").mkdir()
+    (tmp_path / "studies" / "slow.toml").write_text(SLOW)
+    cmd = [sys.executable, "-m", "suite.study", "slow", "--quick", "--workers", "2"]
+    run = subprocess.Popen(
+        cmd + ["--no-report", "--no-progress"], cwd=tmp_path, stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True, start_new_session=True,
+    )  # fmt: skip
+    time.sleep(10)  # the workers are started and in their first cells
+    if everyone:
+        os.killpg(run.pid, signal.SIGINT)
+    else:
+        run.send_signal(signal.SIGINT)
+    _, err = run.communicate(timeout=120)
+    assert run.returncode == 130, err[-2000:]
+    assert "a rerun resumes from them" in err and "leaked semaphore" not in err, err[-2000:]

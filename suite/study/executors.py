@@ -40,9 +40,15 @@ class WorkerDied(RuntimeError):
 
 
 def _init_worker(parent: int | None = None) -> None:
+    import threading
+
     from suite.threads import limit_threads
 
     limit_threads()
+    # a worker draws no progress bar, so tqdm's lock need not be a process-shared semaphore:
+    # one made here would be left registered when the worker is stopped (Ctrl-C), and the
+    # resource tracker would warn of "leaked semaphore objects"
+    tqdm.set_lock(threading.RLock())
     if parent is not None:
         _die_with_parent(parent)
 

@@ -88,3 +88,34 @@ def test_ctrl_c_with_two_workers_leaks_nothing(tmp_path, everyone):
     _, err = run.communicate(timeout=120)
     assert run.returncode == 130, err[-2000:]
     assert "a rerun resumes from them" in err and "leaked semaphore" not in err, err[-2000:]
+
+
+@pytest.mark.parametrize(
+    ("error", "says"),
+    [
+        (OSError(28, "No space left on device"), "No space left on device (writing under"),
+        (
+            OSError(27, "File too large", "results/tiny/quick/rows.csv.xz"),
+            "File too large: results",
+        ),
+    ],
+    ids=["disk full", "file too large"],
+)
+def test_a_full_disk_names_the_folder_and_what_was_kept(tmp_path, monkeypatch, capsys, error, says):
+    import suite.study.runner as runner
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "studies").mkdir()
+    (tmp_path / "studies" / "tiny.toml").write_text(SLOW.replace("seeds = 20", "seeds = 1"))
+    cells = tmp_path / "results" / "tiny" / "quick" / "cells"
+    cells.mkdir(parents=True)
+    (cells / "a.json").write_text("{}")
+
+    def full(*args, **kwargs):
+        raise error
+
+    monkeypatch.setattr(runner, "run_study", full)
+    assert main(["tiny", "--quick", "--no-progress"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: tiny: ") and says in err[0]
+    assert "kept: 1 finished cell in " in err[0] and "a rerun resumes from" in err[0]

@@ -173,7 +173,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             )
             return 130
         except OSError as err:  # exit 1: the environment (a full disk, a read-only folder)
-            print(f"error: {spec.name}: {os_error_line(err)}", file=sys.stderr)
+            folder = result_folder(args.results, spec.name, args.quick)
+            cells = folder / "cells"
+            stored = len(list(cells.glob("*.json"))) if cells.is_dir() else 0
+            where = "" if err.filename else f" (writing under {folder})"
+            print(
+                f"error: {spec.name}: {os_error_line(err)}{where}; kept: {stored} finished "
+                f"cell{'s' if stored != 1 else ''} in {cells}, which a rerun resumes from",
+                file=sys.stderr,
+            )
             return 1
         except ImportError as err:  # exit 1: an optional dependency is missing
             print(f"error: {spec.name}: {err}", file=sys.stderr)

@@ -18,7 +18,7 @@ def _run(monkeypatch, capsys, tmp_path, raised):
         (cells / "a.json").write_text("{}")
         raise raised
 
-    monkeypatch.setattr(study_cli, "run_study", fail)
+    monkeypatch.setattr("suite.study.runner.run_study", fail)  # read when main runs
     code = study_cli.main(["tiny", "--quick", "--results", str(tmp_path / "r"), "--no-progress"])
     return code, capsys.readouterr().err
 

@@ -62,8 +62,26 @@ def _finished(results):
     return [n for n in record_studies() if (results / n / "claims.json").is_file()]
 
 
+def _page_advice(results) -> str:
+    """What to do when a page differs: rewrite it, unless the store is damaged (then the files
+    are at fault, and no page may be written from them)."""
+    found = pages.audit(results)
+    broken = [
+        f"{name} {key}"
+        for name, cells in found.items()
+        for key, why in cells.items()
+        if kind_of(why) in ("damaged", "mismatched")
+    ]
+    if broken:
+        return (
+            f"the store is damaged ({', '.join(broken)}): restore it (git checkout -- "
+            "results/NAME) or rerun the study; no page is written from a damaged store"
+        )
+    return "run: python -m suite.record pages --write"
+
+
 def test_the_record_pages_hold_what_the_record_gives():
-    advice = "run: python -m suite.record pages --write"
+    advice = _page_advice(RESULTS)
     assert (ROOT / "docs" / "RECORD.md").read_text() == pages.record_page(RESULTS), advice
     held = pages.held_headline((ROOT / "README.md").read_text())
     assert held == pages.headline(RESULTS).strip(), advice
@@ -329,13 +347,22 @@ def test_a_meta_naming_other_code_fails_the_record_check(tmp_path):
 
 
 def test_a_page_is_never_written_from_a_damaged_store(tmp_path, monkeypatch):
-    """``pages --write`` refuses, naming the cell, when a stored cell is damaged."""
+    """``pages --write`` refuses, naming the cell, when a stored cell is damaged; the page text
+    and the pages test's advice name the damage as damage, not as a change of code."""
     import lzma
 
     results, name = _copy_study(tmp_path)
+    assert _page_advice(results).startswith("run: python -m suite.record pages --write")
     table = results / name / TABLE
     text = lzma.decompress(table.read_bytes()).decode()
     table.write_bytes(lzma.compress(text[:-30].encode()))
+    monkeypatch.setattr(pages, "record_studies", lambda: [name])
+    said = pages.provenance(results)
+    assert "stored cell is damaged" in said or "stored cells are damaged" in said
+    assert "do not verify against this checkout's code" not in said
+    assert _page_advice(results).startswith("the store is damaged") and name in _page_advice(
+        results
+    )
     for target in ("RECORD", "README", "GITIGNORE"):
         monkeypatch.setattr(pages, target, tmp_path / f"{target}.never")
     with pytest.raises(ValueError, match=f"damaged.*{name}"):

@@ -19,7 +19,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from suite.record.audit import audit_study
+from suite.record.audit import audit_study, kind_of
 from suite.study.policy import policy
 from suite.study.spec import StudySpec, load_spec, record_studies
 from suite.study.tables import VERDICT_MARK, settings_count
@@ -82,34 +82,72 @@ def provenance(results: Path) -> str:
         return "*(no study of the record has finished)*"
     found = audit(results)
     cells = sum(len(v) for v in found.values())
-    bad = {n: sum(w is not None for w in v.values()) for n, v in found.items()}
-    bad = {n: k for n, k in bad.items() if k}
+    by: dict[str, dict[str, list[str]]] = {}  # finding → study → keys
+    for name, stored in found.items():
+        for key, why in stored.items():
+            if why is not None:
+                by.setdefault(kind_of(why), {}).setdefault(name, []).append(key)
     line = (
         f"**Code.** The record's cells were made at commit{'s' if len(commits) > 1 else ''} "
         f"{_made_by(made)} (clean tree). "
     )
-    if not bad:
+    if not by:
         return line + (
             f"All {cells:,} stored cells verify against this checkout's code: each cell's "
             "fingerprint, the canonical source of the modules its computation imports "
             "(`suite.study.fingerprint`), is the one today's code gives it."
         )
-    shown = ", ".join(f"{n} {k:,}" for n, k in bad.items())
-    declared = pending(results)
-    if declared:
-        return line + (
-            f"**A remake is pending.** {sum(bad.values()):,} of {cells:,} stored cells ({shown}) "
-            f"were made by the code up to `{declared['until']}`, before {declared['why']}: "
-            "each verifies against the fingerprint of the code that made it (its study's "
-            "`meta.json`), not against this checkout's, and its verdicts are the last record's. "
-            f"{declared['by']} remakes the record; `python -m suite.study all --workers 2` reruns "
-            "those cells."
+
+    def named(kinds: tuple[str, ...]) -> tuple[int, str]:
+        studies: dict[str, list[str]] = {}
+        for kind in kinds:
+            for name, keys in by.get(kind, {}).items():
+                studies.setdefault(name, []).extend(keys)
+        total = sum(len(k) for k in studies.values())
+        shown = "; ".join(
+            f"{n} {len(k):,}: {', '.join(sorted(k)[:10])}{', …' if len(k) > 10 else ''}"
+            for n, k in studies.items()
         )
-    return line + (
-        f"**{sum(bad.values()):,} of {cells:,} stored cells do not verify against this "
-        f"checkout's code** ({shown}): the record does not show what the code does now; "
-        "`python -m suite.study all --workers 2` reruns those cells."
-    )
+        return total, shown
+
+    parts = []
+    damaged, shown = named(("damaged", "mismatched"))
+    if damaged:
+        parts.append(
+            f"**{damaged:,} stored cell{'s are' if damaged != 1 else ' is'} damaged** ({shown}): "
+            "the rows are not as stored "
+            "(a checksum, a count or a key does not match), which is the files' fault, not the "
+            "code's; restore them from git (`git checkout -- results/NAME`) or rerun their study."
+        )
+    missing, shown = named(("missing",))
+    if missing:
+        parts.append(
+            f"**{missing:,} cell{'s' if missing != 1 else ''} of today's sweeps "
+            f"{'are' if missing != 1 else 'is'} not stored** ({shown}): "
+            "`python -m suite.study NAME --workers 2` runs them."
+        )
+    foreign, shown = named(("foreign",))
+    if foreign:
+        parts.append(f"{foreign:,} stored cells are in no sweep today ({shown}).")
+    stale, shown = named(("stale",))
+    if stale:
+        declared = pending(results)
+        if declared:
+            parts.append(
+                f"**A remake is pending.** {stale:,} of {cells:,} stored cells ({shown}) were "
+                f"made by the code up to `{declared['until']}`, before {declared['why']}: each "
+                "verifies against the fingerprint of the code that made it (its study's "
+                "`meta.json`), not against this checkout's, and its verdicts are the last "
+                f"record's. {declared['by']} remakes the record; `python -m suite.study all "
+                "--workers 2` reruns those cells."
+            )
+        else:
+            parts.append(
+                f"**{stale:,} of {cells:,} stored cells do not verify against this checkout's "
+                f"code** ({shown}): the record does not show what the code does now; "
+                "`python -m suite.study all --workers 2` reruns those cells."
+            )
+    return line + " ".join(parts)
 
 
 #: the claims whose values say how tight the best certified bound is

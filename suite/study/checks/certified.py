@@ -126,7 +126,8 @@ def bound_table(bounds: pd.DataFrame) -> pd.DataFrame:
         )
     table = pd.DataFrame(out)  # the team budget (the paper's scenario) first
     table["paper"] = ~table["scenario"].str.startswith("team budget")
-    return table.sort_values(["paper", "scenario", "robots"]).drop(columns="paper")
+    table = table.sort_values(["paper", "scenario", "robots"]).drop(columns="paper")
+    return table.reset_index(drop=True)
 
 
 #: the share of the best certified bound the issue asks the rollout to reach
@@ -185,21 +186,27 @@ def bound_tables(rows: pd.DataFrame, bounds: pd.DataFrame) -> list[tuple[str, pd
     table = ratio_table(over_best(rows, bounds))
     if table.empty:
         return []
-    shown = pd.DataFrame(
-        {
-            "method": table["method"],
-            "scenario": table["scenario"],
-            "robots": table["robots"],
-            "÷ best bound, seed mean [95% interval]": [
+    seeds = f"{int(table['seeds'].max())} seeds × {int(table['episodes'].max() // table['seeds'].max())}"
+    out = []
+    scenarios_ = sorted(set(table["scenario"]), key=lambda x: (not x.startswith("team"), x))
+    for scenario in scenarios_:  # the team budget (the paper's scenario) first
+        mine = table[table["scenario"] == scenario]
+        wide = mine.assign(
+            cell=[
                 f"{number(r)} [{number(lo)}, {number(hi)}]"
-                for r, lo, hi in zip(table["over_best"], table["ci_low"], table["ci_high"])
-            ],
-            "÷ block bound": table["over_block"].map(number),
-            "seeds × episodes": [
-                f"{s} × {e // s}" for s, e in zip(table["seeds"], table["episodes"])
-            ],
-        }
-    )
+                for r, lo, hi in zip(mine["over_best"], mine["ci_low"], mine["ci_high"])
+            ]
+        ).pivot(index="method", columns="robots", values="cell")
+        wide = wide.reindex([m for m in dict.fromkeys(mine["method"])])  # the suite's order
+        wide.columns = [f"{n} robots" for n in wide.columns]
+        out.append(
+            (
+                f"Each method's objective over the best certified bound, {scenario}: the mean "
+                f"over seeds of each seed's mean per-episode ratio [95% interval] ({seeds} "
+                "episodes)",
+                wide.reset_index(),
+            )
+        )
     found = bound_table(bounds)
     shown_bounds = pd.DataFrame(
         {
@@ -216,11 +223,10 @@ def bound_tables(rows: pd.DataFrame, bounds: pd.DataFrame) -> list[tuple[str, pd
             "episodes": found["episodes"],
         }
     )
-    return [
+    return out + [
         (
-            "Each method's objective over the best certified bound (the least of the block, "
-            "strip and walk bounds), episode by episode",
-            shown,
+            "The certified bounds (means over episodes; the best is the least of the block, "
+            "strip and walk bounds), and their seconds an episode",
+            shown_bounds,
         ),
-        ("The certified bounds (means over episodes), and their seconds an episode", shown_bounds),
     ]

@@ -64,6 +64,23 @@ methods = ["rollout", "sspg"]
 """
 
 
+def _wait_for_workers(pid: int, workers: int, within: float = 120.0) -> None:
+    """Until the command has its worker processes (its children, less the resource tracker),
+    however loaded the machine is: an interrupt before they start tests something else."""
+    import time
+    from pathlib import Path
+
+    children = Path(f"/proc/{pid}/task/{pid}/children")
+    if not children.is_file():
+        pytest.skip("no /proc children list on this machine")
+    deadline = time.monotonic() + within
+    while time.monotonic() < deadline:
+        if len(children.read_text().split()) >= workers + 1:  # the workers and the tracker
+            return
+        time.sleep(0.2)
+    raise AssertionError(f"the command started no {workers} workers in {within:.0f} s")
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("everyone", [False, True], ids=["the command", "its process group"])
 def test_ctrl_c_with_two_workers_leaks_nothing(tmp_path, everyone):
@@ -79,8 +96,11 @@ def test_ctrl_c_with_two_workers_leaks_nothing(tmp_path, everyone):
     run = subprocess.Popen(
         cmd + ["--no-report", "--no-progress"], cwd=tmp_path, stdout=subprocess.PIPE,
         stderr=subprocess.PIPE, text=True, start_new_session=True,
+        # as from a terminal: a test run started in the background would pass SIGINT ignored
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )  # fmt: skip
-    time.sleep(10)  # the workers are started and in their first cells
+    _wait_for_workers(run.pid, 2)
+    time.sleep(3)  # the workers are in their first cells
     if everyone:
         os.killpg(run.pid, signal.SIGINT)
     else:

@@ -65,13 +65,7 @@ def _finished(results):
 def _page_advice(results) -> str:
     """What to do when a page differs: rewrite it, unless the store is damaged (then the files
     are at fault, and no page may be written from them)."""
-    found = pages.audit(results)
-    broken = [
-        f"{name} {key}"
-        for name, cells in found.items()
-        for key, why in cells.items()
-        if kind_of(why) in ("damaged", "mismatched")
-    ]
+    broken = [f"{name} {key}" for name, key, _ in pages.broken_cells(pages.audit(results))]
     if broken:
         return (
             f"the store is damaged ({', '.join(broken)}): restore it (git checkout -- "

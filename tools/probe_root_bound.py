@@ -1,4 +1,4 @@
-"""A probe (issue 50): the exact solver's root node bound (tests/test_exact.py's ``_node_bound``: the
+"""A probe (issue 50): the exact solver's root node bound (``suite.strip_bound.walk_bound``: the
 walk, slot and top-gain bounds of suite/exact.py at the root) beside the block bound.
 
     python tools/probe_root_bound.py            # over the optimum, the `optimality` study's episodes
@@ -9,15 +9,12 @@ walk, slot and top-gain bounds of suite/exact.py at the root) beside the block b
 import json
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from test_exact import _node_bound
-
 from suite.env import EnvConfig
+from suite.strip_bound import walk_bound
 from suite.study.table import load_rows
 
 
@@ -39,7 +36,7 @@ def small_worlds() -> None:
             height=int(r.height), width=int(r.height), n_robots=int(r.n_robots),
             budget=int(r.budget_moves),
         )  # fmt: skip
-        root = _node_bound(config, _starts(r.path), (), True)
+        root = walk_bound(config, _starts(r.path))
         world = f"{r.height}x{r.height} {r.n_robots}r"
         out.append((world, r.block / r.opt, root / r.opt, min(root, r.block) / r.opt))
     df = pd.DataFrame(out, columns=["world", "block", "root", "min"])
@@ -61,7 +58,7 @@ def paper_world() -> None:
         walks, seconds = [], []
         for r in g.itertuples():
             start = time.perf_counter()
-            walks.append(_node_bound(config, _starts(r.path), (), True))
+            walks.append(walk_bound(config, _starts(r.path)))
             seconds.append(time.perf_counter() - start)
         w = np.array(walks)
         print(

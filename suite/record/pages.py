@@ -482,19 +482,22 @@ def held_headline(readme: str) -> str:
     return held(readme, HEADLINE_START, HEADLINE_END)
 
 
+def broken_cells(found: dict[str, dict[str, str | None]]) -> list[tuple[str, str, str]]:
+    """(study, key, why) of each audited cell that is damaged or mismatched: the files' fault,
+    from which no page may be written."""
+    return [
+        (name, key, str(why))
+        for name, cells in found.items()
+        for key, why in cells.items()
+        if kind_of(why) in ("damaged", "mismatched")
+    ]
+
+
 def write(results: Path) -> list[Path]:
     """Write docs/RECORD.md, the README's headline and .gitignore's allow-list; refused
     (ValueError naming the cells) when a stored cell is damaged or mismatched: a page is never
     written from a damaged store."""
-    from suite.study.store import finding
-
-    found = audit(results)
-    broken = [
-        f"{name} {key} ({why})"
-        for name, cells in found.items()
-        for key, why in cells.items()
-        if finding(why) in ("damaged", "mismatched")
-    ]
+    broken = [f"{name} {key} ({why})" for name, key, why in broken_cells(audit(results))]
     if broken:
         raise ValueError(
             f"{len(broken)} stored cells are damaged or mismatched, so no page is written: "
